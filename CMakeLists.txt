@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.25)
+project(pickcell VERSION 0.1.0 LANGUAGES CXX)
+
+# C++20 for std::span and designated initialisers; g++ 12 on Debian 12 supports it fully.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(PICKCELL_BUILD_TESTS "Build the test suite" ON)
+option(PICKCELL_BUILD_BENCHMARKS "Build the benchmark programs" ON)
+option(PICKCELL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+include(GNUInstallDirs)
+
+# Every dependency is a Debian 12 package; nothing is downloaded at build time.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d)
+find_package(VISP 3.5 REQUIRED COMPONENTS visp_core visp_vision visp_detection)
+find_package(Ceres 2.1 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+# VISPConfig.cmake sets CMAKE_CXX_STANDARD to 17 itself; put ours back.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus>=3.1.6)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+
+# Warnings are errors in our own code; third-party headers come in as SYSTEM includes.
+add_library(pickcell_warnings INTERFACE)
+target_compile_options(pickcell_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
+  -Woverloaded-virtual -Wnull-dereference -Wimplicit-fallthrough -Werror
+  # g++ 12 reports false -Wrestrict positives inside libstdc++ string concatenation (GCC PR 105651).
+  -Wno-restrict)
+
+if(PICKCELL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(src)
+add_subdirectory(drivers)
+
+if(PICKCELL_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,1 @@
+# Hardware edges (cameras, Modbus server); each behind a small interface with a fake.

@@ -1,0 +1,22 @@
+# The core, free of hardware. Each module is a static library; sources are globbed per module so
+# that adding a file needs no edit here.
+function(pickcell_module name dir)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
+  list(FILTER sources EXCLUDE REGEX ".*_main\\.cpp$")
+  add_library(${name} STATIC ${sources})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(${name} PRIVATE pickcell_warnings)
+endfunction()
+
+pickcell_module(pickcell_geometry geometry)
+target_link_libraries(pickcell_geometry PUBLIC Eigen3::Eigen)
+
+pickcell_module(pickcell_vision vision)
+target_link_libraries(pickcell_vision PUBLIC pickcell_geometry ${OpenCV_LIBS} visp_core visp_vision
+  visp_detection Ceres::ceres yaml-cpp)
+
+pickcell_module(pickcell_calibration calibration)
+target_link_libraries(pickcell_calibration PUBLIC pickcell_vision Ceres::ceres yaml-cpp
+  Threads::Threads)
+
+add_subdirectory(app)
