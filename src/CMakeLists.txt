@@ -20,3 +20,10 @@ target_link_libraries(pickcell_calibration PUBLIC pickcell_vision Ceres::ceres y
   Threads::Threads)
 
 add_subdirectory(app)
+
+# The pick cycle and the register map; the drivers and the daemon build on it.
+file(GLOB cell_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cell/*.cpp)
+if(cell_sources)
+  pickcell_module(pickcell_cell cell)
+  target_link_libraries(pickcell_cell PUBLIC pickcell_vision pickcell_calibration Threads::Threads)
+endif()
