@@ -1,1 +1,9 @@
 # Hardware edges (cameras, Modbus server); each behind a small interface with a fake.
+
+# Modbus/TCP server for the PLC. Every libmodbus call of the project lives in this library.
+add_library(pickcell_modbus STATIC modbus/modbus_server.cpp)
+target_include_directories(pickcell_modbus PUBLIC ${PROJECT_SOURCE_DIR}/drivers
+  ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(pickcell_modbus PUBLIC pickcell_cell Threads::Threads
+  PRIVATE PkgConfig::MODBUS pickcell_warnings)
+add_subdirectory(camera)

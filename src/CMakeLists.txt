@@ -14,6 +14,10 @@ target_link_libraries(pickcell_geometry PUBLIC Eigen3::Eigen)
 pickcell_module(pickcell_vision vision)
 target_link_libraries(pickcell_vision PUBLIC pickcell_geometry ${OpenCV_LIBS} visp_core visp_vision
   visp_detection Ceres::ceres yaml-cpp)
+# ViSP 3.5's headers do not parse as C++20 (template-id constructors, CWG 2237), so the few files
+# that include them are named *_visp.cpp and compiled as C++17 (the later -std flag wins).
+file(GLOB vision_visp_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vision/*_visp.cpp)
+set_source_files_properties(${vision_visp_sources} PROPERTIES COMPILE_OPTIONS "-std=c++17")
 
 pickcell_module(pickcell_calibration calibration)
 target_link_libraries(pickcell_calibration PUBLIC pickcell_vision Ceres::ceres yaml-cpp

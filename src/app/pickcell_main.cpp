@@ -1,6 +1,16 @@
-#include <cstdio>
+// The pickcell command-line tool; see 'pickcell --help'.
+#include <unistd.h>
 
-int main() {
-  std::fprintf(stderr, "pickcell: no command given\n");
-  return 2;
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "app/commands.hpp"
+
+int main(int argc, char** argv) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  const pickcell::app::Console console{std::cout, std::cerr, isatty(STDERR_FILENO) == 1};
+  const int code = pickcell::app::run(args, console);
+  std::cout.flush();
+  return code;
 }

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "calibration/handeye.hpp"
@@ -12,12 +13,17 @@
 #include "vision/camera_model.hpp"
 #include "vision/target.hpp"
 
+namespace YAML {
+class Node;
+}
+
 namespace pickcell::calibration {
 
 struct DatasetEntry {
-  std::filesystem::path image;       ///< absolute or relative to the working directory
-  geometry::Transform base_T_flange; ///< mm
-  int line = 0;                      ///< line in poses.csv (or 0 for other sources), for messages
+  std::filesystem::path image;        ///< absolute or relative to the working directory
+  geometry::Transform base_T_flange;  ///< mm
+  int line = 0;                       ///< line in poses.csv (or 0 for other sources), for messages
+  std::string image_text;             ///< the image path as written in poses.csv, for reports
 };
 
 struct Dataset {
@@ -27,6 +33,10 @@ struct Dataset {
   Mount mount = Mount::kEyeToHand;
   geometry::PoseConvention pose_format = geometry::PoseConvention::kXyzMmRpyDeg;
   std::vector<DatasetEntry> entries;
+  /// Robot noise from dataset.yaml; absent means "use the solver's default / estimate".
+  std::optional<double> robot_sigma_mm;
+  std::optional<double> robot_sigma_deg;
+  std::string poses_file;  ///< path of poses.csv, for messages
 };
 
 /// Reads a dataset directory. Throws pickcell::InputError naming the file, line and key.
@@ -34,5 +44,21 @@ Dataset loadDataset(const std::filesystem::path& directory);
 
 /// Reads camera.yaml-style intrinsics. Throws pickcell::InputError.
 vision::CameraIntrinsics loadCameraFile(const std::filesystem::path& path);
+
+/// Parses camera.yaml keys from a mapping (also used by the calibration file's `camera:`).
+vision::CameraIntrinsics parseCamera(const YAML::Node& node, const std::string& file,
+                                     const std::string& key_prefix);
+
+/// Parses the text of poses.csv. Image paths are resolved against `image_dir`. `file` feeds
+/// messages. Throws pickcell::InputError naming file:line and the column.
+std::vector<DatasetEntry> parsePosesCsv(std::string_view text, const std::string& file,
+                                        geometry::PoseConvention format,
+                                        const std::filesystem::path& image_dir);
+
+/// File and command-line names: eye_to_hand / eye_in_hand; fixed / refine / estimate.
+std::string_view mountName(Mount mount);
+std::optional<Mount> parseMount(std::string_view name);
+std::string_view intrinsicsModeName(IntrinsicsMode mode);
+std::optional<IntrinsicsMode> parseIntrinsicsMode(std::string_view name);
 
 }  // namespace pickcell::calibration

@@ -6,6 +6,20 @@
 //   camera_T_target_i = inverse(flange_T_camera) * inverse(base_T_flange_i) * base_T_target
 // The solver estimates the two unknown transforms (and optionally the intrinsics) from every
 // detected point of every sample. It does no I/O and never throws on bad data: it reports a status.
+//
+// Errors-in-variables: the recorded flange poses are measurements too. Each sample gets a 6-dof
+// correction D_i (rotation vector, translation; acting in the recorded flange frame),
+//   base_T_flange_true_i = base_T_flange_recorded_i * D_i,
+// with a prior of robot_sigma_deg / robot_sigma_mm per axis, solved jointly with the pixels
+// (weighted by pixel_sigma). robot_sigma_mm = robot_sigma_deg = 0 treats the records as exact.
+//
+// Pipeline: validate (>= 4 points per sample, >= 3 samples, 6 for kEstimate; rotations about
+// two non-parallel axes) -> intrinsics start (given, or Zhang from the views) -> PnP per view ->
+// closed form (OpenCV Shah) with a median consistency check -> bundle with robust losses ->
+// flag samples whose correction exceeds outlier_sigma (or whose RMS is far above the typical)
+// -> re-solve on the inliers, re-estimating the noise levels by variance components -> re-test
+// the excluded samples (pixels alone) and repeat until the inlier set is stable -> covariance.
+// Samples are processed in a canonical order, so the result does not depend on input order.
 #pragma once
 
 #include <optional>
@@ -28,10 +42,10 @@ enum class IntrinsicsMode {
 
 /// One (image, robot pose) pair after detection.
 struct Sample {
-  std::string name;                                ///< image path, for reports
-  geometry::Transform base_T_flange;               ///< as the controller reported it (mm)
-  std::vector<Eigen::Vector2d> image_points;       ///< detected points, pixels
-  std::vector<int> object_indices;                 ///< index into the object points, per image point
+  std::string name;                           ///< image path, for reports
+  geometry::Transform base_T_flange;          ///< as the controller reported it (mm)
+  std::vector<Eigen::Vector2d> image_points;  ///< detected points, pixels
+  std::vector<int> object_indices;            ///< index into the object points, per image point
 };
 
 struct Options {
@@ -48,30 +62,46 @@ struct Options {
   /// A sample whose implied robot pose error, in sigmas (Mahalanobis over 6 dof), exceeds this
   /// is flagged as an outlier and excluded.
   double outlier_sigma = 6.0;
-  /// Estimate the robot noise level from the data (when there are enough samples) instead of
-  /// trusting robot_sigma_*.
+  /// Estimate the robot and pixel noise levels from the data (variance components, with >= 10
+  /// inlier samples) instead of trusting robot_sigma_* and pixel_sigma; the given values are
+  /// the start. Outliers are then judged against the estimated levels.
   bool estimate_robot_sigma = true;
-  int threads = 0;  ///< 0: all cores
+  /// Flag and exclude samples inconsistent with the rest (see outlier_sigma). Off: every usable
+  /// sample is used with a plain least-squares loss.
+  bool reject_outliers = true;
+  /// Refine k3 with kRefine/kEstimate. Off by default: k3 is poorly observed unless the views
+  /// fill the image corners, and a free k3 then trades against k1/k2.
+  bool refine_k3 = false;
+  int max_iterations = 100;  ///< per Ceres solve
+  int threads = 0;           ///< 0: all cores
 };
 
 enum class Status {
   kSuccess,
-  kTooFewSamples,          ///< fewer than 3 usable samples (or 6 to estimate intrinsics)
-  kDegenerateMotion,       ///< rotations not about two non-parallel axes
-  kInitialisationFailed,   ///< the closed-form start failed
-  kNoConvergence,          ///< the solver did not converge
+  kTooFewSamples,         ///< fewer than 3 usable samples (or 6 to estimate intrinsics)
+  kDegenerateMotion,      ///< rotations not about two non-parallel axes
+  kInitialisationFailed,  ///< bad options, PnP / intrinsics start or closed form failed
+  kNoConvergence,         ///< the solver did not converge
 };
 
 std::string_view statusName(Status status);
 
 struct SampleReport {
   std::string name;
-  bool outlier = false;
-  double rms_px = 0;                ///< reprojection RMS of this sample at the solution
+  /// False when the sample could not be used at all (too few points, bad indices, PnP failed);
+  /// `note` says why. Unusable samples are not outliers.
+  bool used = true;
+  std::string note;
+  bool outlier = false;  ///< excluded as inconsistent with the other samples
+  double rms_px = 0;     ///< reprojection RMS of this sample at the solution
   double max_px = 0;
-  double pose_correction_mm = 0;    ///< |estimated true flange pose - recorded|, mm
-  double pose_correction_deg = 0;   ///< same, rotation angle, deg
-  double pose_error_sigma = 0;      ///< the correction in sigmas (Mahalanobis, 6 dof)
+  /// |estimated true flange pose - recorded|, mm. For an outlier: the error its image alone
+  /// implies (not shrunk by the prior).
+  double pose_correction_mm = 0;
+  double pose_correction_deg = 0;  ///< same, rotation angle, deg
+  double pose_error_sigma = 0;     ///< the correction in sigmas (Mahalanobis, 6 dof)
+  /// The correction itself: base_T_flange_true = base_T_flange_recorded * pose_correction.
+  geometry::Transform pose_correction = geometry::Transform::Identity();
 };
 
 struct Result {
@@ -79,19 +109,21 @@ struct Result {
   std::string message;  ///< human-readable detail for a non-success status or warnings
   Mount mount = Mount::kEyeToHand;
   /// Eye-to-hand: base_T_camera and flange_T_target. Eye-in-hand: flange_T_camera and
-  /// base_T_target. `robot_T_camera` is the camera in the robot link that holds it; `robot_T_target`
-  /// the target in the other one.
+  /// base_T_target. `robot_T_camera` is the camera in the robot link that holds it;
+  /// `robot_T_target` the target in the other one.
   geometry::Transform robot_T_camera = geometry::Transform::Identity();
   geometry::Transform robot_T_target = geometry::Transform::Identity();
   vision::CameraIntrinsics camera;
-  double rms_px = 0;  ///< over the inlier samples
+  double rms_px = 0;  ///< RMS point distance (pixels) over the inlier samples
   int samples_total = 0;
   int samples_used = 0;
   int outliers = 0;
-  double robot_sigma_mm = 0;   ///< the robot noise level used (given or estimated)
+  double robot_sigma_mm = 0;  ///< the robot noise level used (given or estimated)
   double robot_sigma_deg = 0;
+  double pixel_sigma = 0;  ///< the detector noise level used (given or estimated)
   /// 1-sigma uncertainty of robot_T_camera's translation (mm) and rotation (deg) from the
-  /// solver's covariance, 0 when unavailable.
+  /// solver's covariance, 0 when unavailable. Each is sqrt(trace) of the 3x3 covariance, i.e.
+  /// the expected RMS of the 3-D position error and of the rotation error angle.
   double camera_sigma_mm = 0;
   double camera_sigma_deg = 0;
   double solve_seconds = 0;

@@ -1,4 +1,26 @@
 // Finds a target's feature points in a greyscale image with sub-pixel accuracy.
+//
+// Point order (the rule that pairs image point i with objectPoints(target)[object_indices[i]]):
+// - The target frame is right-handed with z into the board, so a board seen from its front has
+//   its x and y axes imaged with the same handedness as the image's u and v axes. A labelling
+//   that images them mirrored is a mirror of the true one and is replaced by its mirror.
+// - Where the feature layout maps onto itself under a rotation (symmetric circle grids and
+//   chessboards: 180 degrees, and 90 degrees too when rows == cols; asymmetric grids with an even
+//   number of rows: 180 degrees), the image cannot tell the rotations apart. Among the rotations
+//   the labelling is chosen whose board x axis, imaged at the board centre, points closest to +u
+//   (image right). If that axis is within `ambiguity_margin_deg` of the direction where two
+//   rotations tie (vertical for 180-degree symmetry, the diagonals for 90-degree symmetry), the
+//   image is rejected ("ambiguous point order"). Consequently such a board's frame is defined by
+//   how it appears: keep its x axis within +-70 degrees (+-25 for square grids) of image right.
+// - Asymmetric grids with an odd number of rows (e.g. OpenCV's 4 x 11) have no such rotation:
+//   their order is always the true one.
+// - Chessboards with rows + cols odd (e.g. 9 x 6 inner corners) are not colour-symmetric under the
+//   half turn: the labelling is taken whose square at object point 0's +x +y side has the colour
+//   of the board's corner squares, i.e. differs from the paper (the board margin a quarter square
+//   beyond the corner squares; where no margin is visible, the paper is taken as the light
+//   colour). Only when the colours are unclear does the angle rule above apply.
+// - AprilTags carry their identity and orientation in their code: no ambiguity.
+// A final check fits a homography to the ordered points; a labelling it does not fit is rejected.
 #pragma once
 
 #include <string>
@@ -19,9 +41,27 @@ struct Detection {
   std::vector<int> object_indices;            ///< index into objectPoints(target), per image point
 };
 
+/// How circle centres are refined after cv::findCirclesGrid's coarse blob centres.
+enum class CentreRefinement {
+  kNone,        ///< the blob detector's centres as they are (for comparison only)
+  kCentroid,    ///< background-corrected grey-level centroid in a window around each blob
+  kEllipseFit,  ///< ellipse fitted to sub-pixel edge points (mid-level crossings along rays)
+};
+
+struct DetectorOptions {
+  /// The ellipse fit measured best on rendered images (see tests/vision/test_detector.cpp).
+  CentreRefinement refinement = CentreRefinement::kEllipseFit;
+  /// Reject when the board x axis is within this angle of a direction where two symmetric
+  /// labellings tie (see the order rule above).
+  double ambiguity_margin_deg = 20.0;
+};
+
 /// Detects the target in an 8-bit greyscale image. Dark-on-light and light-on-dark both work.
 /// A symmetric grid or chessboard whose point order cannot be told from its 180-degree rotation
 /// comes back not found, with the reason, rather than with a possibly flipped order.
+/// Never throws for bad images: an empty or non-8-bit image comes back not found.
 Detection detectTarget(const cv::Mat& gray, const TargetSpec& target);
+Detection detectTarget(const cv::Mat& gray, const TargetSpec& target,
+                       const DetectorOptions& options);
 
 }  // namespace pickcell::vision

@@ -55,7 +55,13 @@ std::vector<Eigen::Vector3d> objectPoints(const TargetSpec& target) {
       break;
     case TargetType::kAprilTag:
       for (const auto& tag : target.tags) {
-        // Corner order of vpDetectorAprilTag::getPolygon() in the tag frame (x right, y down).
+        // vpDetectorAprilTag::getPolygon() order (AprilTag's own: counter-clockwise as seen,
+        // starting bottom-left): bottom-left, bottom-right, top-right, top-left of the tag as
+        // printed (official AprilTag images, upright). Tag frame: origin at the centre, x to the
+        // printed tag's right, y down, z into the board; the frame of ViSP's getPose() with
+        // setZAlignedWithCameraAxis(true). Checked against ViSP on the real eye-to-hand images
+        // (tests/vision/test_detector.cpp). Beware: OpenCV 4's cv::aruco DICT_APRILTAG_* draws
+        // the tags rotated by 180 degrees relative to the official images.
         const double h = tag.size_mm / 2.0;
         const std::array<Eigen::Vector3d, 4> corners = {
             Eigen::Vector3d(-h, h, 0), Eigen::Vector3d(h, h, 0), Eigen::Vector3d(h, -h, 0),

@@ -8,3 +8,7 @@ endif()
 add_library(pickcell_synth STATIC ${synth_sources})
 target_include_directories(pickcell_synth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pickcell_synth PUBLIC pickcell_calibration PRIVATE pickcell_warnings)
+
+# The command-line generator of synthetic datasets (README: "Synthetic cell").
+add_executable(pickcell-synth ${CMAKE_CURRENT_SOURCE_DIR}/synthcell_main.cpp)
+target_link_libraries(pickcell-synth PRIVATE pickcell_synth pickcell_warnings)

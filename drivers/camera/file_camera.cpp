@@ -1,0 +1,89 @@
+#include "file_camera.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <system_error>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "errors.hpp"
+
+namespace pickcell::camera {
+namespace {
+
+bool isImageName(const std::filesystem::path& path) {
+  static constexpr std::array<std::string_view, 8> kExtensions = {".png", ".jpg",  ".jpeg", ".bmp",
+                                                                  ".tif", ".tiff", ".pgm",  ".ppm"};
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return std::find(kExtensions.begin(), kExtensions.end(), ext) != kExtensions.end();
+}
+
+}  // namespace
+
+FileCamera::FileCamera(const FileCameraConfig& config) : config_(config) {
+  std::error_code ec;
+  const auto& path = config_.path;
+  if (path.empty()) throw InputError("", 0, "file.path", "no image file or directory given");
+  if (std::filesystem::is_directory(path, ec)) {
+    for (const auto& entry : std::filesystem::directory_iterator(path, ec)) {
+      if (entry.is_regular_file(ec) && isImageName(entry.path())) files_.push_back(entry.path());
+    }
+    if (ec)
+      throw InputError(path.string(), 0, "file.path", "cannot list directory: " + ec.message());
+    // Name order is the replay order; file names are what the operator controls.
+    std::sort(files_.begin(), files_.end());
+    if (files_.empty()) {
+      throw InputError(path.string(), 0, "file.path",
+                       "directory holds no image (.png .jpg .jpeg .bmp .tif .tiff .pgm .ppm)");
+    }
+  } else if (std::filesystem::exists(path, ec)) {
+    files_.push_back(path);
+  } else {
+    throw InputError(path.string(), 0, "file.path", "no such image file or directory");
+  }
+}
+
+GrabResult FileCamera::grab(std::chrono::milliseconds /*timeout*/) {
+  GrabResult result;
+  const bool single = files_.size() == 1 && !std::filesystem::is_directory(config_.path);
+  cv::Mat image;
+  std::filesystem::path file;
+  if (single) {
+    file = files_.front();
+    if (single_.empty()) single_ = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+    image = single_.clone();
+  } else {
+    if (next_ >= files_.size()) {
+      if (!config_.loop) {
+        result.status = GrabStatus::kError;
+        result.message = "end of image sequence in " + config_.path.string() + " (" +
+                         std::to_string(files_.size()) + " images, loop off)";
+        return result;
+      }
+      next_ = 0;
+    }
+    file = files_[next_++];
+    image = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+  }
+  if (image.empty()) {
+    result.status = GrabStatus::kError;
+    result.message = "cannot read image " + file.string();
+    return result;
+  }
+  result.status = GrabStatus::kOk;
+  result.image = std::move(image);
+  result.timestamp = std::chrono::steady_clock::now();
+  result.frame_counter = ++counter_;
+  width_ = result.image.cols;
+  height_ = result.image.rows;
+  return result;
+}
+
+CameraInfo FileCamera::info() const {
+  return {"file", config_.path.string(), "", width_, height_, "Mono8", 0};
+}
+
+}  // namespace pickcell::camera

@@ -1,0 +1,234 @@
+#include "calibration/calibration_file.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <string>
+
+#include <yaml-cpp/yaml.h>
+
+#include "calibration/dataset.hpp"
+#include "calibration/report.hpp"
+#include "errors.hpp"
+#include "geometry/pose_convention.hpp"
+#include "vision/yaml_read.hpp"
+
+namespace pickcell::calibration {
+namespace {
+
+namespace fs = std::filesystem;
+using vision::yaml_read::MapReader;
+
+constexpr std::string_view kFormat = "pickcell-calibration-1";
+
+// A transform entry: `matrix` is authoritative; `xyz_mm_rpy_deg` alone also works (hand-written
+// files), and when both are there they must agree, so an edit of one is not silently ignored.
+geometry::Transform readTransform(const MapReader& parent, std::string_view key) {
+  const MapReader map = parent.map(key);
+  map.allowOnly({"matrix", "xyz_mm_rpy_deg"});
+  if (!map.has("matrix") && !map.has("xyz_mm_rpy_deg")) {
+    map.fail("matrix", "is missing (16 numbers row-major, mm; or give xyz_mm_rpy_deg)");
+  }
+  std::optional<geometry::Transform> from_matrix;
+  if (map.has("matrix")) {
+    const std::vector<double> m = map.numbers("matrix", 16);
+    try {
+      from_matrix = geometry::fromValues(geometry::PoseConvention::kMatrix, m);
+    } catch (const std::invalid_argument& e) {
+      map.fail("matrix", std::string("is invalid: ") + e.what());
+    }
+  }
+  if (!map.has("xyz_mm_rpy_deg")) return *from_matrix;
+  const MapReader p = map.map("xyz_mm_rpy_deg");
+  p.allowOnly({"x", "y", "z", "roll", "pitch", "yaw"});
+  const geometry::Transform from_rpy =
+      geometry::fromXyzMmRpyDeg({p.number("x"), p.number("y"), p.number("z"), p.number("roll"),
+                                 p.number("pitch"), p.number("yaw")});
+  if (!from_matrix) return from_rpy;
+  if (geometry::translationDistance(*from_matrix, from_rpy) > 1e-3 ||
+      geometry::rotationAngleDeg(*from_matrix, from_rpy) > 1e-4) {
+    map.fail("xyz_mm_rpy_deg",
+             "disagrees with 'matrix'; after editing one, delete the other (matrix wins when both "
+             "agree)");
+  }
+  return *from_matrix;
+}
+
+double nonNegative(const MapReader& map, std::string_view key) {
+  const double v = map.number(key);
+  if (v < 0) map.fail(key, "is negative, expected a value >= 0");
+  return v;
+}
+
+int count(const MapReader& map, std::string_view key) {
+  const int v = map.integer(key);
+  if (v < 0) map.fail(key, "is negative, expected a count >= 0");
+  return v;
+}
+
+}  // namespace
+
+std::string_view sampleStatusName(SampleStatus status) {
+  switch (status) {
+    case SampleStatus::kUsed:
+      return "used";
+    case SampleStatus::kOutlier:
+      return "outlier";
+    case SampleStatus::kRejected:
+      return "rejected";
+  }
+  return "unknown";
+}
+
+std::string_view cameraKey(Mount mount) {
+  return mount == Mount::kEyeInHand ? "flange_T_camera" : "base_T_camera";
+}
+
+std::string_view targetKey(Mount mount) {
+  return mount == Mount::kEyeInHand ? "base_T_target" : "flange_T_target";
+}
+
+void writeFileAtomically(const fs::path& path, std::string_view content) {
+  const std::string where = path.string();
+  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) {
+    throw InputError(where, 0, "",
+                     "cannot be written: directory '" + dir.string() + "' does not exist");
+  }
+  if (fs::is_directory(path, ec)) {
+    throw InputError(where, 0, "", "cannot be written: it is a directory");
+  }
+  std::string temp = (dir / ("." + path.filename().string() + ".tmp-XXXXXX")).string();
+  const int fd = mkstemp(temp.data());
+  if (fd < 0) {
+    throw InputError(where, 0, "", std::string("cannot be written: ") + std::strerror(errno));
+  }
+  const auto fail = [&](const std::string& what) {
+    const std::string reason = what + ": " + std::strerror(errno);
+    ::unlink(temp.c_str());
+    throw InputError(where, 0, "", "cannot be written: " + reason);
+  };
+  std::size_t done = 0;
+  while (done < content.size()) {
+    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      ::close(fd);
+      fail("write failed");
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  // mkstemp creates 0600; keep the mode of the file being replaced, else make it world-readable
+  // like any data file (querying umask would briefly change it for every thread).
+  struct stat existing {};
+  const mode_t mode = ::stat(path.c_str(), &existing) == 0 ? (existing.st_mode & 07777) : 0644;
+  ::fchmod(fd, mode);
+  if (::fsync(fd) != 0) {
+    ::close(fd);
+    fail("fsync failed");
+  }
+  if (::close(fd) != 0) fail("close failed");
+  if (::rename(temp.c_str(), path.c_str()) != 0) fail("rename failed");
+}
+
+void writeCalibrationFile(const fs::path& path, const CalibrationRecord& record) {
+  std::string text =
+      "# pickcell calibration file. Transforms a_T_b: pose of frame b in frame a, mm and deg;\n"
+      "# 'matrix' is authoritative (row-major 4x4), xyz_mm_rpy_deg is R = Rz(yaw) Ry(pitch) "
+      "Rx(roll).\n";
+  text += report::toYaml(report::calibrationDocument(record));
+  writeFileAtomically(path, text);
+}
+
+CalibrationRecord readCalibrationFile(const fs::path& path) {
+  const std::string file = path.string();
+  const YAML::Node root =
+      vision::yaml_read::loadFile(file, "a calibration file written by pickcell calibrate");
+  const MapReader map(root, file, "");
+  CalibrationRecord r;
+  const std::string format = map.text("format");
+  if (format != kFormat) {
+    map.fail("format", "is '" + format + "', expected '" + std::string(kFormat) + "'");
+  }
+  const std::string mount = map.text("mount");
+  const auto m = parseMount(mount);
+  if (!m) map.fail("mount", "is '" + mount + "', expected eye_to_hand or eye_in_hand");
+  r.mount = *m;
+  map.allowOnly({"format", "mount", cameraKey(r.mount), targetKey(r.mount), "camera",
+                 "intrinsics_mode", "rms_px", "counts", "robot_sigma", "uncertainty", "solver",
+                 "dataset", "samples"});
+  r.robot_T_camera = readTransform(map, cameraKey(r.mount));
+  r.robot_T_target = readTransform(map, targetKey(r.mount));
+  r.camera = parseCamera(map.get("camera"), file, "camera");
+  if (auto mode = map.optionalText("intrinsics_mode")) {
+    const auto parsed = parseIntrinsicsMode(*mode);
+    if (!parsed)
+      map.fail("intrinsics_mode", "is '" + *mode + "', expected fixed, refine or estimate");
+    r.intrinsics_mode = *parsed;
+  }
+  if (map.has("rms_px")) r.rms_px = nonNegative(map, "rms_px");
+  if (map.has("counts")) {
+    const MapReader c = map.map("counts");
+    c.allowOnly({"total", "detected", "used", "outliers"});
+    r.total = count(c, "total");
+    r.detected = count(c, "detected");
+    r.used = count(c, "used");
+    r.outliers = count(c, "outliers");
+  }
+  if (map.has("robot_sigma")) {
+    const MapReader s = map.map("robot_sigma");
+    s.allowOnly({"mm", "deg"});
+    r.robot_sigma_mm = nonNegative(s, "mm");
+    r.robot_sigma_deg = nonNegative(s, "deg");
+  }
+  if (map.has("uncertainty")) {
+    const MapReader u = map.map("uncertainty");
+    u.allowOnly({"camera_mm", "camera_deg"});
+    r.camera_sigma_mm = nonNegative(u, "camera_mm");
+    r.camera_sigma_deg = nonNegative(u, "camera_deg");
+  }
+  if (map.has("solver")) {
+    const MapReader s = map.map("solver");
+    s.allowOnly({"seconds", "iterations"});
+    r.solve_seconds = nonNegative(s, "seconds");
+    r.iterations = count(s, "iterations");
+  }
+  r.dataset = map.optionalText("dataset").value_or("");
+  if (map.has("samples")) {
+    const YAML::Node list = map.get("samples");
+    if (!list.IsSequence()) map.fail("samples", "expected a list of samples");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const MapReader s(list[i], file, "samples[" + std::to_string(i) + "]");
+      s.allowOnly({"image", "status", "reason", "rms_px", "max_px", "correction_mm",
+                   "correction_deg", "error_sigma"});
+      SampleRecord rec;
+      rec.image = s.text("image");
+      const std::string status = s.text("status");
+      if (status == "used") {
+        rec.status = SampleStatus::kUsed;
+      } else if (status == "outlier") {
+        rec.status = SampleStatus::kOutlier;
+      } else if (status == "rejected") {
+        rec.status = SampleStatus::kRejected;
+      } else {
+        s.fail("status", "is '" + status + "', expected used, outlier or rejected");
+      }
+      rec.reason = s.optionalText("reason").value_or("");
+      for (auto [key, field] : {std::pair{"rms_px", &rec.rms_px},
+                                {"max_px", &rec.max_px},
+                                {"correction_mm", &rec.correction_mm},
+                                {"correction_deg", &rec.correction_deg},
+                                {"error_sigma", &rec.error_sigma}}) {
+        if (s.has(key)) *field = nonNegative(s, key);
+      }
+      r.samples.push_back(std::move(rec));
+    }
+  }
+  return r;
+}
+
+}  // namespace pickcell::calibration

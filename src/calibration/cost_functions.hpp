@@ -1,0 +1,140 @@
+// Residuals of the hand-eye bundle adjustment, as pure templated functors for
+// ceres::AutoDiffCostFunction.
+//
+// Unknowns and their storage (all lengths mm, angles rad):
+//   robot_T_camera  : unit quaternion (w, x, y, z) + translation (3)   [ceres::QuaternionManifold]
+//   robot_T_target  : unit quaternion (w, x, y, z) + translation (3)
+//   correction_i    : 6 numbers per sample, rotation vector w (rad) then translation t (mm); the
+//                     rigid transform D_i = [R(w) | t] with
+//                       base_T_flange_true_i = base_T_flange_recorded_i * D_i
+//                     i.e. the correction acts in the recorded flange frame: t is the flange
+//                     origin's displacement (|t| in any frame) and w its rotation about itself.
+//   intrinsics      : fx fy cx cy k1 k2 p1 p2 k3 (vision::projectPoint's order)
+//
+// Eye-to-hand (robot_T_camera = base_T_camera, robot_T_target = flange_T_target):
+//   p_cam = inverse(base_T_camera) * base_T_flange_rec * D * flange_T_target * p_target
+// Eye-in-hand (robot_T_camera = flange_T_camera, robot_T_target = base_T_target):
+//   p_cam = inverse(flange_T_camera) * inverse(D) * flange_T_base_rec * base_T_target * p_target
+#pragma once
+
+#include <ceres/rotation.h>
+
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "geometry/transform.hpp"
+#include "vision/camera_model.hpp"
+
+namespace pickcell::calibration {
+
+constexpr int kCorrectionSize = 6;
+
+/// Pixel residuals of all detected points of one view: (projected - observed) / pixel_sigma,
+/// x then y per point. One block per view (rather than per point) lets the chain be composed
+/// once per evaluation and gives the Schur eliminator dense per-view blocks.
+/// For ceres::AutoDiffCostFunction with ceres::DYNAMIC residuals (2 per point).
+class ViewReprojectionResidual {
+ public:
+  /// `recorded_robot` is base_T_flange as recorded (eye-to-hand) or its inverse flange_T_base
+  /// (eye-in-hand): the transform between the two unknowns in the chain.
+  ViewReprojectionResidual(bool eye_in_hand, const geometry::Transform& recorded_robot,
+                           std::vector<Eigen::Vector3d> object_points,
+                           std::vector<Eigen::Vector2d> observed, double pixel_sigma)
+      : eye_in_hand_(eye_in_hand),
+        recorded_rotation_(recorded_robot.linear()),
+        recorded_translation_(recorded_robot.translation()),
+        object_points_(std::move(object_points)),
+        observed_(std::move(observed)),
+        inverse_sigma_(1.0 / pixel_sigma) {}
+
+  int residualCount() const { return 2 * static_cast<int>(observed_.size()); }
+
+  template <typename T>
+  bool operator()(const T* camera_q, const T* camera_t, const T* target_q, const T* target_t,
+                  const T* correction, const T* intrinsics, T* residual) const {
+    using Matrix3 = Eigen::Matrix<T, 3, 3>;
+    using Vector3 = Eigen::Matrix<T, 3, 1>;
+    const Matrix3 r_x = rotation(camera_q);
+    const Matrix3 r_y = rotation(target_q);
+    Eigen::Matrix<T, 3, 3, Eigen::RowMajor> r_d;
+    ceres::AngleAxisToRotationMatrix(correction, ceres::RowMajorAdapter3x3(r_d.data()));
+    const Matrix3 r_m = recorded_rotation_.cast<T>();
+    const Vector3 t_m = recorded_translation_.cast<T>();
+    const Vector3 t_x(camera_t[0], camera_t[1], camera_t[2]);
+    const Vector3 t_y(target_t[0], target_t[1], target_t[2]);
+    const Vector3 t_d(correction[3], correction[4], correction[5]);
+    // camera_T_target as one rotation and translation.
+    Matrix3 r;
+    Vector3 t;
+    if (!eye_in_hand_) {
+      // inverse(base_T_camera) * base_T_flange_rec * D * flange_T_target
+      r = r_x.transpose() * (r_m * (r_d * r_y));
+      t = r_x.transpose() * (r_m * (r_d * t_y + t_d) + t_m - t_x);
+    } else {
+      // inverse(flange_T_camera) * inverse(D) * flange_T_base_rec * base_T_target
+      r = r_x.transpose() * (r_d.transpose() * (r_m * r_y));
+      t = r_x.transpose() * (r_d.transpose() * (r_m * t_y + t_m - t_d) - t_x);
+    }
+    for (std::size_t k = 0; k < object_points_.size(); ++k) {
+      const Vector3 p = r * object_points_[k].cast<T>() + t;
+      T pixel[2];
+      vision::projectPoint(intrinsics, p.data(), pixel);
+      residual[2 * k] = (pixel[0] - T(observed_[k].x())) * T(inverse_sigma_);
+      residual[2 * k + 1] = (pixel[1] - T(observed_[k].y())) * T(inverse_sigma_);
+    }
+    return true;
+  }
+
+ private:
+  template <typename T>
+  static Eigen::Matrix<T, 3, 3> rotation(const T* q) {
+    Eigen::Matrix<T, 3, 3, Eigen::RowMajor> m;
+    ceres::QuaternionToRotation(q, ceres::RowMajorAdapter3x3(m.data()));
+    return m;
+  }
+
+  bool eye_in_hand_;
+  Eigen::Matrix3d recorded_rotation_;
+  Eigen::Vector3d recorded_translation_;
+  std::vector<Eigen::Vector3d> object_points_;
+  std::vector<Eigen::Vector2d> observed_;
+  double inverse_sigma_;
+};
+
+/// Prior on a per-sample robot pose correction: the recorded pose is a measurement with noise
+/// sigma_rad (rotation, per axis) and sigma_mm (translation, per axis). A zero inverse sigma
+/// yields a zero residual (used when that part of the correction is held fixed).
+class PoseCorrectionPrior {
+ public:
+  PoseCorrectionPrior(double inverse_sigma_rad, double inverse_sigma_mm)
+      : inverse_sigma_rad_(inverse_sigma_rad), inverse_sigma_mm_(inverse_sigma_mm) {}
+
+  template <typename T>
+  bool operator()(const T* correction, T* residual) const {
+    for (int k = 0; k < 3; ++k) {
+      residual[k] = correction[k] * T(inverse_sigma_rad_);
+      residual[3 + k] = correction[3 + k] * T(inverse_sigma_mm_);
+    }
+    return true;
+  }
+
+ private:
+  double inverse_sigma_rad_;
+  double inverse_sigma_mm_;
+};
+
+/// The correction as a transform D (see the file comment).
+inline geometry::Transform correctionTransform(const double* correction) {
+  const Eigen::Vector3d w(correction[0], correction[1], correction[2]);
+  const double angle = w.norm();
+  const Eigen::Matrix3d rotation = angle > 0
+                                       ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
+                                       : Eigen::Matrix3d::Identity();
+  return geometry::makeTransform(rotation,
+                                 Eigen::Vector3d(correction[3], correction[4], correction[5]));
+}
+
+}  // namespace pickcell::calibration

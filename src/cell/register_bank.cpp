@@ -1,0 +1,214 @@
+#include "cell/register_bank.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace pickcell::cell {
+namespace {
+
+// After invalidation response_id must not equal request_id, or a PLC would take the blank result
+// registers for an answer.
+std::uint16_t differentFrom(std::uint16_t id) {
+  return static_cast<std::uint16_t>(id - 1);
+}
+
+}  // namespace
+
+RegisterBank::RegisterBank(const RegisterMapOptions& options) : options_(options) {
+  const auto map = registerMap(options_);  // validates
+  for (const auto& info : map) {
+    for (std::uint16_t i = 0; i < info.count; ++i) {
+      slots_[info.address + i] = info.access == Access::kRead ? Slot::kReadOnly : Slot::kWritable;
+    }
+  }
+  const auto fields = poseFields(options_.pose_convention);
+  for (int i = 0; i < reg::kPoseValues; ++i) pose_steps_[i] = scaledStep(fields[i].unit);
+
+  words_[reg::kMapVersion] = kRegisterMapVersion;
+  words_[reg::kState] = static_cast<std::uint16_t>(CellState::kBooting);
+  words_[reg::kValueEncoding] = static_cast<std::uint16_t>(options_.encoding);
+  words_[reg::kWordOrder] = static_cast<std::uint16_t>(options_.word_order);
+  words_[reg::kPoseConvention] = poseConventionCode(options_.pose_convention);
+  words_[reg::kHeartbeatPeriodMs] = options_.heartbeat_period_ms;
+  // request_id starts at 0, so response_id starts different from it: no result yet.
+  words_[reg::kResponseId] = differentFrom(0);
+  words_[reg::kResultCode] = static_cast<std::uint16_t>(ResultCode::kPending);
+}
+
+ModbusException RegisterBank::plcRead(std::uint16_t address, std::uint16_t count,
+                                      std::span<std::uint16_t> out) const {
+  if (count < 1 || count > kMaxReadRegisters || out.size() < count) {
+    return ModbusException::kIllegalDataValue;
+  }
+  const std::uint32_t end = std::uint32_t{address} + count;
+  if (end > reg::kAddressSpan) return ModbusException::kIllegalDataAddress;
+  for (std::uint32_t a = address; a < end; ++a) {
+    if (slots_[a] == Slot::kUnmapped) return ModbusException::kIllegalDataAddress;
+  }
+  const std::lock_guard lock(mutex_);
+  std::copy_n(words_.begin() + address, count, out.begin());
+  return ModbusException::kNone;
+}
+
+ModbusException RegisterBank::plcWrite(std::uint16_t address,
+                                       std::span<const std::uint16_t> values) {
+  if (values.empty() || values.size() > kMaxWriteRegisters) {
+    return ModbusException::kIllegalDataValue;
+  }
+  const std::uint32_t end = std::uint32_t{address} + static_cast<std::uint32_t>(values.size());
+  if (end > reg::kAddressSpan) return ModbusException::kIllegalDataAddress;
+  // Check everything before touching anything: a refused write changes nothing.
+  for (std::uint32_t a = address; a < end; ++a) {
+    if (slots_[a] != Slot::kWritable) return ModbusException::kIllegalDataAddress;
+  }
+  bool new_request = false;
+  {
+    const std::lock_guard lock(mutex_);
+    const std::uint16_t old_id = words_[reg::kRequestId];
+    std::copy(values.begin(), values.end(), words_.begin() + address);
+    const std::uint16_t new_id = words_[reg::kRequestId];
+    if (new_id != old_id) {
+      ++generation_;
+      invalidateLocked(new_id);
+      new_request = true;
+    }
+  }
+  if (new_request) request_changed_.notify_all();
+  return ModbusException::kNone;
+}
+
+void RegisterBank::publishState(CellState state, ResultCode fault_code) {
+  const std::lock_guard lock(mutex_);
+  words_[reg::kState] = static_cast<std::uint16_t>(state);
+  words_[reg::kFaultCode] = static_cast<std::uint16_t>(fault_code);
+}
+
+void RegisterBank::tickHeartbeat() {
+  const std::lock_guard lock(mutex_);
+  words_[reg::kHeartbeat] = static_cast<std::uint16_t>(words_[reg::kHeartbeat] + 1);
+}
+
+double RegisterBank::readRealLocked(std::uint16_t address, double step) const {
+  return decodeReal({words_[address], words_[address + 1]}, options_.encoding, options_.word_order,
+                    step);
+}
+
+PlcRequest RegisterBank::readRequest() const {
+  PlcRequest request;
+  {
+    const std::lock_guard lock(mutex_);
+    request.generation = generation_;
+    request.request_id = words_[reg::kRequestId];
+    request.command = words_[reg::kCommand];
+    request.job = words_[reg::kJob];
+    for (int i = 0; i < reg::kPoseValues; ++i) {
+      request.robot_values[i] = readRealLocked(reg::kRobotPose + 2 * i, pose_steps_[i]);
+    }
+  }
+  try {
+    request.base_T_flange = geometry::fromValues(options_.pose_convention, request.robot_values);
+  } catch (const std::invalid_argument&) {
+    request.base_T_flange.reset();  // the cycle answers kInvalidRobotPose
+  }
+  return request;
+}
+
+std::uint64_t RegisterBank::requestGeneration() const {
+  const std::lock_guard lock(mutex_);
+  return generation_;
+}
+
+std::optional<PlcRequest> RegisterBank::waitForRequest(std::uint64_t seen_generation,
+                                                       std::chrono::milliseconds timeout) const {
+  {
+    std::unique_lock lock(mutex_);
+    const std::uint64_t wake_at_start = wake_count_;
+    const bool changed = request_changed_.wait_for(lock, timeout, [&] {
+      return generation_ != seen_generation || wake_count_ != wake_at_start;
+    });
+    if (!changed || generation_ == seen_generation) return std::nullopt;
+  }
+  return readRequest();
+}
+
+void RegisterBank::wakeWaiters() {
+  {
+    const std::lock_guard lock(mutex_);
+    ++wake_count_;
+  }
+  request_changed_.notify_all();
+}
+
+void RegisterBank::invalidateLocked(std::uint16_t new_request_id) {
+  // Keep the last answered id visible unless it would look like an answer to the new request.
+  std::uint16_t response_id = words_[reg::kResponseId];
+  if (response_id == new_request_id) response_id = differentFrom(new_request_id);
+  std::fill(words_.begin() + reg::kResultBase, words_.begin() + reg::kResultEnd, 0);
+  words_[reg::kResultCode] = static_cast<std::uint16_t>(ResultCode::kPending);
+  words_[reg::kResponseId] = response_id;
+}
+
+bool RegisterBank::beginRequest(const PlcRequest& request) {
+  const std::lock_guard lock(mutex_);
+  if (request.generation != generation_) return false;
+  invalidateLocked(request.request_id);
+  words_[reg::kActiveRequestId] = request.request_id;
+  words_[reg::kState] = static_cast<std::uint16_t>(CellState::kBusy);
+  return true;
+}
+
+void RegisterBank::putRealLocked(std::uint16_t address, Words words) {
+  words_[address] = words[0];
+  words_[address + 1] = words[1];
+}
+
+PublishOutcome RegisterBank::publishResult(const CycleResult& result, CellState next_state) {
+  // Encode before taking the lock; only copies happen under it.
+  std::array<Words, reg::kPoseValues> setpoint{};
+  bool encodable = true;
+  if (result.code == ResultCode::kSuccess) {
+    std::vector<double> values;
+    try {
+      values = geometry::toValues(options_.pose_convention, result.base_T_flange);
+    } catch (const std::invalid_argument&) {
+      encodable = false;
+    }
+    for (std::size_t i = 0; encodable && i < setpoint.size() && i < values.size(); ++i) {
+      const auto e = encodeReal(values[i], options_.encoding, options_.word_order, pose_steps_[i]);
+      setpoint[i] = e.words;
+      encodable = e.status == EncodeStatus::kOk;
+    }
+  }
+  const auto rms = encodeReal(result.reprojection_rms_px, options_.encoding, options_.word_order,
+                              scaledStep("px"));
+  encodable = encodable && rms.status == EncodeStatus::kOk;
+  // Never hand a clamped or NaN target to the robot: report an internal error instead.
+  const ResultCode code = encodable ? result.code : ResultCode::kInternalError;
+  if (!encodable) setpoint = {};
+
+  const std::lock_guard lock(mutex_);
+  if (result.response_id != words_[reg::kRequestId] ||
+      (result.generation != 0 && result.generation != generation_)) {
+    return PublishOutcome::kStale;
+  }
+  words_[reg::kResultCode] = static_cast<std::uint16_t>(code);
+  words_[reg::kResultCommand] = result.command;
+  words_[reg::kResultJob] = result.job;
+  for (int i = 0; i < reg::kPoseValues; ++i) putRealLocked(reg::kSetpoint + 2 * i, setpoint[i]);
+  words_[reg::kCycleTimeMs] =
+      static_cast<std::uint16_t>(std::min<std::uint32_t>(result.cycle_time_ms, 0xFFFF));
+  putRealLocked(reg::kReprojectionRms, encodable ? rms.words : Words{});
+  words_[reg::kResponseId] = result.response_id;
+  words_[reg::kState] = static_cast<std::uint16_t>(next_state);
+  if (next_state != CellState::kFault && next_state != CellState::kBooting) {
+    words_[reg::kFaultCode] = 0;
+  }
+  return encodable ? PublishOutcome::kPublished : PublishOutcome::kEncodingFailed;
+}
+
+std::vector<std::uint16_t> RegisterBank::snapshot() const {
+  const std::lock_guard lock(mutex_);
+  return {words_.begin(), words_.end()};
+}
+
+}  // namespace pickcell::cell

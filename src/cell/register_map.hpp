@@ -1,0 +1,164 @@
+// The Modbus register map between the PLC and pickcelld: addresses, codes and the printable table.
+//
+// All registers are holding registers (FC03 read, FC06/FC16 write), 0-based protocol addresses
+// (add 40001 for the classic 4xxxx notation). The map has three blocks at fixed bases so that
+// later versions can append registers to a block without moving anything:
+//   status  at   0 (read-only)   heartbeat, state, fault detail, the active encoding
+//   result  at 100 (read-only)   published atomically: response_id, result_code, setpoint ...
+//   request at 200 (read-write)  command, job, robot pose, request_id
+// Addresses between blocks are unmapped: reading or writing them gives exception 02.
+//
+// The numbers marked "fixed" are relied on by outside tools and never change meaning.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cell/word_codec.hpp"
+#include "geometry/pose_convention.hpp"
+
+namespace pickcell::cell {
+
+/// Bumped whenever an address or a meaning changes; appending registers to a block also bumps it.
+inline constexpr std::uint16_t kRegisterMapVersion = 1;
+
+namespace reg {
+// Status block (read-only).
+inline constexpr std::uint16_t kStatusBase = 0;
+inline constexpr std::uint16_t kMapVersion = 0;
+inline constexpr std::uint16_t kHeartbeat = 1;
+inline constexpr std::uint16_t kState = 2;
+inline constexpr std::uint16_t kFaultCode = 3;
+inline constexpr std::uint16_t kActiveRequestId = 4;
+inline constexpr std::uint16_t kValueEncoding = 5;
+inline constexpr std::uint16_t kWordOrder = 6;
+inline constexpr std::uint16_t kPoseConvention = 7;
+inline constexpr std::uint16_t kHeartbeatPeriodMs = 8;
+inline constexpr std::uint16_t kStatusEnd = 9;  // one past the last status register
+
+// Result block (read-only, one atomic snapshot).
+inline constexpr std::uint16_t kResultBase = 100;
+inline constexpr std::uint16_t kResponseId = 100;
+inline constexpr std::uint16_t kResultCode = 101;
+inline constexpr std::uint16_t kResultCommand = 102;
+inline constexpr std::uint16_t kResultJob = 103;
+inline constexpr std::uint16_t kSetpoint = 104;  // 6 values x 2 registers: 104..115
+inline constexpr std::uint16_t kCycleTimeMs = 116;
+inline constexpr std::uint16_t kReprojectionRms = 117;  // 2 registers: 117..118
+inline constexpr std::uint16_t kResultEnd = 119;
+
+// Request block (written by the PLC).
+inline constexpr std::uint16_t kRequestBase = 200;
+inline constexpr std::uint16_t kCommand = 200;
+inline constexpr std::uint16_t kJob = 201;
+inline constexpr std::uint16_t kRobotPose = 202;  // 6 values x 2 registers: 202..213
+inline constexpr std::uint16_t kRequestId = 214;
+inline constexpr std::uint16_t kRequestEnd = 215;
+
+/// Size of a flat image of the whole address range (0 .. kRequestEnd - 1).
+inline constexpr std::uint16_t kAddressSpan = kRequestEnd;
+inline constexpr int kPoseValues = 6;
+}  // namespace reg
+
+/// `state` register. Fixed.
+enum class CellState : std::uint16_t {
+  kBooting = 0,
+  kReady = 1,
+  kBusy = 2,
+  kFault = 3,
+};
+
+/// `command` register.
+enum class Command : std::uint16_t {
+  kNone = 0,           ///< no operation; a request with it is answered kUnknownCommand
+  kLocateAndPick = 1,  ///< fixed: locate the work target, answer the flange setpoint
+};
+
+/// `result_code` register (and `fault_code`, which uses the same numbers). 0 is fixed.
+enum class ResultCode : std::uint16_t {
+  kSuccess = 0,             ///< fixed; setpoint registers hold the target
+  kBusy = 1,                ///< request arrived while another was running; rejected, retry
+  kUnknownCommand = 2,      ///< `command` is not a known command
+  kUnknownJob = 3,          ///< `job` selects no configured work target / grasp
+  kTargetNotFound = 4,      ///< the target was not detected in the image
+  kCalibrationMissing = 5,  ///< no valid calibration, or it belongs to another camera
+  kCameraFault = 6,         ///< grab failed, timeout, camera disconnected
+  kOutsideWorkspace = 7,    ///< setpoint outside the configured workspace box
+  kTiltLimit = 8,           ///< setpoint tilts the tool beyond the configured limit
+  kInvalidRobotPose = 9,    ///< robot_* registers do not form a valid pose (NaN, bad rotation)
+  kPoorDetection = 10,      ///< target found but the fit residual exceeds the limit
+  kNotReady = 11,           ///< request while booting or in fault
+  kTimeout = 12,            ///< the cycle exceeded its time budget
+  kInternalError = 13,      ///< bug or unexpected failure; see the daemon log
+  kPending = 0xFFFF,        ///< no valid result: a request is in progress, or none was made yet
+};
+
+std::string_view cellStateName(CellState state);
+std::string_view resultCodeName(ResultCode code);
+std::string_view resultCodeDescription(ResultCode code);
+/// Every defined result code, in numeric order (kPending last).
+std::vector<ResultCode> allResultCodes();
+
+/// Value of the `pose_convention` status register for a convention.
+std::uint16_t poseConventionCode(geometry::PoseConvention convention);
+
+/// What the map looks like on a given cell (it is printed with these choices).
+struct RegisterMapOptions {
+  ValueEncoding encoding = ValueEncoding::kFloat32;
+  WordOrder word_order = WordOrder::kAbcd;
+  /// Convention of robot_* and setpoint_*; must have 6 values (xyz_mm_rpy_deg, xyz_m_rotvec_rad,
+  /// xyz_m_thetau).
+  geometry::PoseConvention pose_convention = geometry::PoseConvention::kXyzMmRpyDeg;
+  /// Period at which the daemon increments `heartbeat`; shown in `heartbeat_period_ms`.
+  std::uint16_t heartbeat_period_ms = 100;
+};
+
+/// Throws pickcell::InputError (key `modbus.pose_convention` / `modbus.heartbeat_period_ms`) for
+/// a convention that is not 6 values or a zero heartbeat period.
+void validate(const RegisterMapOptions& options);
+
+enum class Access : std::uint8_t { kRead, kReadWrite };
+enum class RegisterType : std::uint8_t {
+  kUint16,  ///< one register
+  kReal32,  ///< two registers, float32 or scaled int32 in the configured word order
+};
+
+struct RegisterInfo {
+  std::string name;
+  std::uint16_t address = 0;
+  std::uint16_t count = 1;
+  RegisterType type = RegisterType::kUint16;
+  Access access = Access::kRead;
+  std::string unit;        ///< "" when dimensionless
+  double scaled_step = 0;  ///< one int32 count in `unit` (scaled_int32 only; 0 for uint16)
+  std::string description;
+};
+
+/// Step of one scaled_int32 count: 0.001 for mm, deg and px; 1e-6 for m and rad (so lengths are
+/// always 1 um per count).
+double scaledStep(std::string_view unit);
+
+/// The pose value names and units of a 6-value convention, e.g. x..yaw in mm/deg.
+struct PoseField {
+  std::string name;
+  std::string unit;
+};
+std::vector<PoseField> poseFields(geometry::PoseConvention convention);
+
+/// The whole map, sorted by address. Names of pose registers follow the convention
+/// (setpoint_roll for xyz_mm_rpy_deg, setpoint_rx for xyz_m_rotvec_rad ...).
+std::vector<RegisterInfo> registerMap(const RegisterMapOptions& options);
+
+enum class RegisterFormat : std::uint8_t { kCsv, kMarkdown };
+std::optional<RegisterFormat> parseRegisterFormat(std::string_view name);  // "csv" | "md"
+
+/// Prints the map as a table: name, address, count, type, access, unit, description.
+void writeRegisterMap(std::ostream& out, RegisterFormat format, const RegisterMapOptions& options);
+/// Prints the result codes as a table: code, name, description.
+void writeResultCodes(std::ostream& out, RegisterFormat format);
+
+}  // namespace pickcell::cell

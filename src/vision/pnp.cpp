@@ -1,0 +1,240 @@
+#include "vision/pnp.hpp"
+
+#include <array>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <string>
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <Eigen/Dense>
+#include <opencv2/calib3d.hpp>
+
+#include "vision/pnp_internal.hpp"
+
+namespace pickcell::vision {
+namespace {
+
+// Pixel residual of one point for a pose given as angle-axis (3) and translation in mm (3).
+struct ReprojectionResidual {
+  ReprojectionResidual(const std::array<double, 9>& intrinsics, const Eigen::Vector3d& object,
+                       const Eigen::Vector2d& observed)
+      : intrinsics_(intrinsics), object_(object), observed_(observed) {}
+
+  template <typename T>
+  bool operator()(const T* const rotation, const T* const translation, T* residual) const {
+    const T object[3] = {T(object_.x()), T(object_.y()), T(object_.z())};
+    T camera[3];
+    ceres::AngleAxisRotatePoint(rotation, object, camera);
+    for (int k = 0; k < 3; ++k) camera[k] += translation[k];
+    std::array<T, 9> intrinsics;
+    for (std::size_t k = 0; k < 9; ++k) intrinsics[k] = T(intrinsics_[k]);
+    T pixel[2];
+    projectPoint(intrinsics.data(), camera, pixel);
+    residual[0] = pixel[0] - T(observed_.x());
+    residual[1] = pixel[1] - T(observed_.y());
+    return true;
+  }
+
+  std::array<double, 9> intrinsics_;
+  Eigen::Vector3d object_;
+  Eigen::Vector2d observed_;
+};
+
+struct Correspondences {
+  std::vector<Eigen::Vector3d> object;
+  std::vector<Eigen::Vector2d> pixel;
+  std::vector<Eigen::Vector2d> normalised;
+};
+
+// RMS pixel error of a pose; infinity when a point is behind the camera.
+double reprojectionRms(const CameraIntrinsics& camera, const Correspondences& c,
+                       const geometry::Transform& camera_T_target) {
+  double sum = 0;
+  for (std::size_t k = 0; k < c.object.size(); ++k) {
+    const Eigen::Vector3d p = camera_T_target * c.object[k];
+    if (!(p.z() > 0)) return std::numeric_limits<double>::infinity();
+    sum += (project(camera, p) - c.pixel[k]).squaredNorm();
+  }
+  const double rms = std::sqrt(sum / static_cast<double>(c.object.size()));
+  return std::isfinite(rms) ? rms : std::numeric_limits<double>::infinity();
+}
+
+// Eigenvalues (ascending) of the points' scatter matrix: their spread along the principal axes.
+Eigen::Vector3d spread(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) scatter += (p - mean) * (p - mean).transpose();
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
+}
+
+bool coplanar(const std::vector<Eigen::Vector3d>& points) {
+  const Eigen::Vector3d ev = spread(points);
+  return ev(0) <= 1e-9 * ev(2);
+}
+
+bool collinear(const std::vector<Eigen::Vector3d>& points) {
+  const Eigen::Vector3d ev = spread(points);
+  return ev(1) <= 1e-9 * ev(2);
+}
+
+geometry::Transform fromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
+  cv::Mat r;
+  cv::Rodrigues(rvec, r);
+  geometry::Matrix3 rotation;
+  geometry::Vector3 translation;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) rotation(i, j) = r.at<double>(i, j);
+    translation(i) = tvec.at<double>(i);
+  }
+  return geometry::makeTransform(rotation, translation);
+}
+
+// OpenCV's starting poses on the undistorted normalised points (identity camera matrix). IPPE
+// returns both solutions of the planar ambiguity; the caller picks by reprojection error.
+std::vector<geometry::Transform> opencvPoses(const Correspondences& c) {
+  std::vector<cv::Point3d> object;
+  std::vector<cv::Point2d> image;
+  for (std::size_t k = 0; k < c.object.size(); ++k) {
+    object.emplace_back(c.object[k].x(), c.object[k].y(), c.object[k].z());
+    image.emplace_back(c.normalised[k].x(), c.normalised[k].y());
+  }
+  const cv::Mat k_identity = cv::Mat::eye(3, 3, CV_64F);
+  std::vector<geometry::Transform> poses;
+  const int method = coplanar(c.object) ? cv::SOLVEPNP_IPPE : cv::SOLVEPNP_SQPNP;
+  try {
+    std::vector<cv::Mat> rvecs;
+    std::vector<cv::Mat> tvecs;
+    cv::solvePnPGeneric(object, image, k_identity, cv::noArray(), rvecs, tvecs, false,
+                        static_cast<cv::SolvePnPMethod>(method));
+    for (std::size_t k = 0; k < rvecs.size(); ++k) {
+      poses.push_back(fromRvecTvec(rvecs[k], tvecs[k]));
+    }
+  } catch (const cv::Exception&) {
+    // Degenerate input for OpenCV; ViSP's start may still work.
+  }
+  return poses;
+}
+
+}  // namespace
+
+PnpResult estimatePose(const CameraIntrinsics& camera,
+                       const std::vector<Eigen::Vector3d>& object_points,
+                       const Detection& detection) {
+  PnpResult result;
+  if (!detection.found) {
+    result.failure = "no detection: " + detection.failure;
+    return result;
+  }
+  if (detection.image_points.size() != detection.object_indices.size()) {
+    result.failure = "detection has " + std::to_string(detection.image_points.size()) +
+                     " image points but " + std::to_string(detection.object_indices.size()) +
+                     " object indices";
+    return result;
+  }
+  if (!(camera.fx > 0) || !(camera.fy > 0)) {
+    result.failure = "camera focal length must be > 0";
+    return result;
+  }
+  Correspondences c;
+  for (std::size_t k = 0; k < detection.image_points.size(); ++k) {
+    const int index = detection.object_indices[k];
+    if (index < 0 || static_cast<std::size_t>(index) >= object_points.size()) {
+      result.failure = "object index " + std::to_string(index) + " out of range (target has " +
+                       std::to_string(object_points.size()) + " points)";
+      return result;
+    }
+    const Eigen::Vector2d& pixel = detection.image_points[k];
+    const Eigen::Vector2d xy = undistortPixel(camera, pixel);
+    if (!pixel.allFinite() || !xy.allFinite()) {
+      result.failure = "image point " + std::to_string(k) + " is not finite";
+      return result;
+    }
+    c.object.push_back(object_points[static_cast<std::size_t>(index)]);
+    c.pixel.push_back(pixel);
+    c.normalised.push_back(xy);
+  }
+  if (c.object.size() < 4) {
+    result.failure =
+        "too few points for PnP: " + std::to_string(c.object.size()) + " (need at least 4)";
+    return result;
+  }
+
+  if (collinear(c.object)) {
+    result.failure = "object points are collinear: the pose about their line is undetermined";
+    return result;
+  }
+
+  // Starting pose: the best of OpenCV's and ViSP's by pixel error through the full model.
+  std::vector<geometry::Transform> starts = opencvPoses(c);
+  if (auto visp = detail::vispPose(c.object, c.normalised)) starts.push_back(*visp);
+  std::optional<geometry::Transform> start;
+  double start_rms = std::numeric_limits<double>::infinity();
+  for (const auto& pose : starts) {
+    const double rms = reprojectionRms(camera, c, pose);
+    if (rms < start_rms) {
+      start_rms = rms;
+      start = pose;
+    }
+  }
+  if (!start) {
+    result.failure =
+        "no initial pose: the points are degenerate (collinear or repeated?) or "
+        "the target would be behind the camera";
+    return result;
+  }
+
+  // Refinement through the full distortion model (the starts only saw undistorted points).
+  const Eigen::AngleAxisd angle_axis(start->rotation());
+  std::array<double, 3> rotation;
+  const Eigen::Vector3d aa = angle_axis.angle() * angle_axis.axis();
+  for (int k = 0; k < 3; ++k) rotation[static_cast<std::size_t>(k)] = aa(k);
+  std::array<double, 3> translation = {start->translation().x(), start->translation().y(),
+                                       start->translation().z()};
+  const auto intrinsics = camera.parameters();
+  ceres::Problem problem;
+  for (std::size_t k = 0; k < c.object.size(); ++k) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 3, 3>(
+                                 new ReprojectionResidual(intrinsics, c.object[k], c.pixel[k])),
+                             nullptr, rotation.data(), translation.data());
+  }
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = 50;
+  options.function_tolerance = 1e-14;
+  options.parameter_tolerance = 1e-14;
+  options.gradient_tolerance = 1e-16;
+  options.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+
+  geometry::Transform refined = *start;
+  if (summary.IsSolutionUsable()) {
+    const Eigen::Vector3d v(rotation[0], rotation[1], rotation[2]);
+    const double angle = v.norm();
+    const geometry::Matrix3 r = angle > 0 ? Eigen::AngleAxisd(angle, v / angle).toRotationMatrix()
+                                          : geometry::Matrix3::Identity();
+    refined =
+        geometry::makeTransform(r, Eigen::Vector3d(translation[0], translation[1], translation[2]));
+  }
+  const double refined_rms = reprojectionRms(camera, c, refined);
+  // Keep the better of start and refinement (a failed solve must not make things worse).
+  if (refined_rms <= start_rms) {
+    result.camera_T_target = refined;
+    result.rms_px = refined_rms;
+  } else {
+    result.camera_T_target = *start;
+    result.rms_px = start_rms;
+  }
+  if (!std::isfinite(result.rms_px)) {
+    result.failure = "pose puts target points behind the camera";
+    return result;
+  }
+  result.ok = true;
+  return result;
+}
+
+}  // namespace pickcell::vision

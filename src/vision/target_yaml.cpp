@@ -1,0 +1,189 @@
+// target.yaml: parsing and validation of a target description.
+#include <array>
+#include <cmath>
+#include <set>
+#include <string>
+
+#include <yaml-cpp/yaml.h>
+
+#include "errors.hpp"
+#include "geometry/pose_convention.hpp"
+#include "vision/target.hpp"
+#include "vision/yaml_read.hpp"
+
+namespace pickcell::vision {
+namespace {
+
+using yaml_read::MapReader;
+
+struct FamilyInfo {
+  std::string_view name;
+  int codes;  ///< number of valid ids; 0 when not checked
+};
+
+// ViSP's non-deprecated families. Code counts for the common ones catch a mistyped id.
+constexpr std::array<FamilyInfo, 8> kFamilies = {{{"36h11", 587},
+                                                  {"25h9", 35},
+                                                  {"16h5", 30},
+                                                  {"circle21h7", 0},
+                                                  {"circle49h12", 0},
+                                                  {"custom48h12", 0},
+                                                  {"standard41h12", 0},
+                                                  {"standard52h13", 0}}};
+
+std::string typeList() {
+  std::string list;
+  for (auto t : {TargetType::kCirclesAsymmetric, TargetType::kCirclesSymmetric,
+                 TargetType::kChessboard, TargetType::kAprilTag}) {
+    list += (list.empty() ? "" : ", ") + std::string(targetTypeName(t));
+  }
+  return list;
+}
+
+int gridCount(const MapReader& map, std::string_view key) {
+  const int n = map.integer(key);
+  if (n < 2) map.fail(key, "is " + std::to_string(n) + ", expected at least 2");
+  if (n > 1000) map.fail(key, "is " + std::to_string(n) + ", expected at most 1000");
+  return n;
+}
+
+double positiveLength(const MapReader& map, std::string_view key) {
+  const double v = map.number(key);
+  if (v <= 0) map.fail(key, "is " + yaml_read::numberText(v) + ", expected a length > 0 (mm)");
+  return v;
+}
+
+geometry::Transform readTagPlacement(const MapReader& tag) {
+  if (tag.has("pose") == tag.has("matrix")) {
+    tag.fail(tag.has("pose") ? "matrix" : "pose",
+             "give exactly one of 'pose' ({x, y, z, roll, pitch, yaw}, mm/deg) or 'matrix' "
+             "(16 numbers, row-major, mm) to place the tag on the board");
+  }
+  if (tag.has("pose")) {
+    const MapReader pose = tag.map("pose");
+    pose.allowOnly({"x", "y", "z", "roll", "pitch", "yaw"});
+    geometry::XyzRpy p;
+    p.x_mm = pose.number("x");
+    p.y_mm = pose.number("y");
+    p.z_mm = pose.number("z");
+    p.roll_deg = pose.number("roll");
+    p.pitch_deg = pose.number("pitch");
+    p.yaw_deg = pose.number("yaw");
+    return geometry::fromXyzMmRpyDeg(p);
+  }
+  const std::vector<double> m = tag.numbers("matrix", 16);
+  try {
+    return geometry::fromValues(geometry::PoseConvention::kMatrix, m);
+  } catch (const std::invalid_argument& e) {
+    tag.fail("matrix", std::string("is invalid: ") + e.what());
+  }
+}
+
+void parseAprilTags(const MapReader& map, TargetSpec& target) {
+  map.allowOnly({"type", "family", "size_mm", "id", "tags"});
+  target.family = map.optionalText("family").value_or("36h11");
+  int codes = -1;
+  for (const auto& f : kFamilies) {
+    if (f.name == target.family) codes = f.codes;
+  }
+  if (codes < 0) {
+    std::string list;
+    for (const auto& f : kFamilies) list += (list.empty() ? "" : ", ") + std::string(f.name);
+    map.fail("family", "is '" + target.family + "', expected one of " + list);
+  }
+  const auto check_id = [&](const MapReader& m, int id) {
+    if (id < 0 || (codes > 0 && id >= codes)) {
+      m.fail("id", "is " + std::to_string(id) + ", expected an id of family " + target.family +
+                       (codes > 0 ? " (0.." + std::to_string(codes - 1) + ")" : " (>= 0)"));
+    }
+  };
+  // 0: no board-wide tag size given.
+  const double default_size = map.has("size_mm") ? positiveLength(map, "size_mm") : 0.0;
+
+  if (map.has("tags") == map.has("id")) {
+    map.fail(map.has("id") ? "tags" : "id",
+             "give either 'id' (one tag at the board origin) or 'tags' (a list of "
+             "{id, size_mm, pose}), not both and not neither");
+  }
+  if (map.has("id")) {
+    if (default_size <= 0) map.fail("size_mm", "is missing (side of the tag's black square, mm)");
+    AprilTagSpec tag;
+    tag.id = map.integer("id");
+    check_id(map, tag.id);
+    tag.size_mm = default_size;
+    target.tags.push_back(tag);
+    return;
+  }
+  const YAML::Node list = map.get("tags");
+  if (!list.IsSequence() || list.size() == 0) {
+    map.fail("tags",
+             "expected a non-empty list of {id, size_mm, pose: {x, y, z, roll, pitch, yaw}}");
+  }
+  std::set<int> seen;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const MapReader tag(list[i], map.file(), map.path("tags") + "[" + std::to_string(i) + "]");
+    tag.allowOnly({"id", "size_mm", "pose", "matrix"});
+    AprilTagSpec spec;
+    spec.id = tag.integer("id");
+    check_id(tag, spec.id);
+    if (!seen.insert(spec.id).second) {
+      tag.fail("id", "is " + std::to_string(spec.id) + ", which an earlier tag already has");
+    }
+    if (tag.has("size_mm")) {
+      spec.size_mm = positiveLength(tag, "size_mm");
+    } else if (default_size > 0) {
+      spec.size_mm = default_size;
+    } else {
+      tag.fail("size_mm", "is missing (side of the tag's black square, mm)");
+    }
+    spec.board_T_tag = readTagPlacement(tag);
+    target.tags.push_back(spec);
+  }
+}
+
+}  // namespace
+
+TargetSpec parseTarget(const YAML::Node& node, const std::string& file,
+                       const std::string& key_prefix) {
+  const MapReader map(node, file, key_prefix);
+  const std::string type_name = map.text("type");
+  const std::optional<TargetType> type = parseTargetType(type_name);
+  if (!type) map.fail("type", "is '" + type_name + "', expected one of " + typeList());
+  TargetSpec target;
+  target.type = *type;
+  switch (target.type) {
+    case TargetType::kCirclesAsymmetric:
+    case TargetType::kCirclesSymmetric: {
+      map.allowOnly({"type", "rows", "cols", "spacing_mm", "diameter_mm"});
+      target.rows = gridCount(map, "rows");
+      target.cols = gridCount(map, "cols");
+      target.spacing_mm = positiveLength(map, "spacing_mm");
+      target.diameter_mm = positiveLength(map, "diameter_mm");
+      if (target.diameter_mm >= target.spacing_mm) {
+        map.fail("diameter_mm", "is " + yaml_read::numberText(target.diameter_mm) +
+                                    ", expected less than spacing_mm (" +
+                                    yaml_read::numberText(target.spacing_mm) +
+                                    "): the circles would touch");
+      }
+      break;
+    }
+    case TargetType::kChessboard:
+      map.allowOnly({"type", "rows", "cols", "spacing_mm"});
+      target.rows = gridCount(map, "rows");
+      target.cols = gridCount(map, "cols");
+      target.spacing_mm = positiveLength(map, "spacing_mm");
+      break;
+    case TargetType::kAprilTag:
+      parseAprilTags(map, target);
+      break;
+  }
+  return target;
+}
+
+TargetSpec loadTargetFile(const std::string& path) {
+  const YAML::Node root =
+      yaml_read::loadFile(path, "the target description, see README 'Dataset format'");
+  return parseTarget(root, path, "");
+}
+
+}  // namespace pickcell::vision

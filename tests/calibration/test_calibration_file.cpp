@@ -1,0 +1,288 @@
+// The calibration file: write/read round trip, atomic replacement, strict reading, and the JSON
+// form of the same document.
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include "calibration/calibration_file.hpp"
+#include "calibration/report.hpp"
+#include "errors.hpp"
+#include "geometry/pose_convention.hpp"
+
+namespace pickcell::calibration {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TempDir {
+ public:
+  TempDir() {
+    std::string pattern = (fs::temp_directory_path() / "pickcell-calfile-XXXXXX").string();
+    path_ = mkdtemp(pattern.data());
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+std::string readText(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+CalibrationRecord sampleRecord(Mount mount) {
+  CalibrationRecord r;
+  r.mount = mount;
+  r.robot_T_camera = geometry::fromXyzMmRpyDeg({954.0123456789, -51.2, 476.2, -97.1, 1.3, 179.9});
+  r.robot_T_target = geometry::fromXyzMmRpyDeg({0.1, 2.0 / 3.0, 55.5, 0, 90, 12});  // gimbal lock
+  r.camera.width = 640;
+  r.camera.height = 480;
+  r.camera.fx = 607.5931396484375;
+  r.camera.fy = 607.574951171875;
+  r.camera.cx = 323.46282958984375;
+  r.camera.cy = 243.25529479980469;
+  r.camera.distortion = {-0.1, 0.02, 1e-4, -2e-4, 1e-300};
+  r.camera.calibrated = true;
+  r.intrinsics_mode = IntrinsicsMode::kRefine;
+  r.rms_px = 0.1234;
+  r.total = 5;
+  r.detected = 4;
+  r.used = 3;
+  r.outliers = 1;
+  r.robot_sigma_mm = 0.1;
+  r.robot_sigma_deg = 0.02;
+  r.camera_sigma_mm = 0.3;
+  r.camera_sigma_deg = 0.01;
+  r.solve_seconds = 1.5;
+  r.iterations = 17;
+  r.dataset = "/data/cell 1";
+  r.samples = {
+      {"a.png", SampleStatus::kUsed, "", 0.1, 0.3, 0.05, 0.01, 1.2},
+      {"quote\" back\\slash\ttab\nnewline\x01.png", SampleStatus::kOutlier, "6.5 sigma", 2.0, 5.0,
+       3.0, 0.5, 6.5},
+      {"caf\xC3\xA9.png", SampleStatus::kUsed, "", 0.1, 0.2, 0.0, 0.0, 0.1},
+      {"bad\xFFutf8.png", SampleStatus::kRejected, "target not found", 0, 0, 0, 0, 0},
+      {"d.png", SampleStatus::kUsed, "", 0.1, 0.2, 0.0, 0.0, 0.1},
+  };
+  return r;
+}
+
+TEST(CalibrationFile, RoundTripIsExact) {
+  TempDir dir;
+  for (Mount mount : {Mount::kEyeToHand, Mount::kEyeInHand}) {
+    const CalibrationRecord r = sampleRecord(mount);
+    const fs::path file = dir.path() / "calibration.yaml";
+    writeCalibrationFile(file, r);
+    const CalibrationRecord b = readCalibrationFile(file);
+    EXPECT_EQ(b.mount, mount);
+    // Numbers are written exactly; reading re-orthonormalises, which moves the last bit only.
+    EXPECT_LT((b.robot_T_camera.matrix() - r.robot_T_camera.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((b.robot_T_target.matrix() - r.robot_T_target.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_EQ(b.camera.width, 640);
+    EXPECT_EQ(b.camera.fx, r.camera.fx);
+    EXPECT_EQ(b.camera.cy, r.camera.cy);
+    EXPECT_EQ(b.camera.distortion, r.camera.distortion);
+    EXPECT_TRUE(b.camera.calibrated);
+    EXPECT_EQ(b.intrinsics_mode, IntrinsicsMode::kRefine);
+    EXPECT_EQ(b.rms_px, r.rms_px);
+    EXPECT_EQ(b.total, 5);
+    EXPECT_EQ(b.detected, 4);
+    EXPECT_EQ(b.used, 3);
+    EXPECT_EQ(b.outliers, 1);
+    EXPECT_EQ(b.robot_sigma_deg, 0.02);
+    EXPECT_EQ(b.camera_sigma_mm, 0.3);
+    EXPECT_EQ(b.iterations, 17);
+    EXPECT_EQ(b.dataset, r.dataset);
+    ASSERT_EQ(b.samples.size(), r.samples.size());
+    EXPECT_EQ(b.samples[1].image, r.samples[1].image);  // escapes survive
+    EXPECT_EQ(b.samples[1].status, SampleStatus::kOutlier);
+    EXPECT_EQ(b.samples[1].reason, "6.5 sigma");
+    EXPECT_EQ(b.samples[1].correction_mm, 3.0);
+    EXPECT_EQ(b.samples[2].image, "caf\xC3\xA9.png");
+    EXPECT_EQ(b.samples[3].image, "bad\xEF\xBF\xBDutf8.png");  // invalid byte -> U+FFFD
+    EXPECT_EQ(b.samples[3].status, SampleStatus::kRejected);
+    EXPECT_EQ(b.samples[3].reason, "target not found");
+    // The mount decides the key names.
+    const std::string text = readText(file);
+    EXPECT_NE(text.find(mount == Mount::kEyeToHand ? "base_T_camera:" : "flange_T_camera:"),
+              std::string::npos);
+  }
+  // No temporary files left behind.
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir.path())) {
+    ++files;
+    EXPECT_EQ(e.path().filename(), "calibration.yaml");
+  }
+  EXPECT_EQ(files, 1);
+}
+
+TEST(CalibrationFile, FailedWriteLeavesNothingAndKeepsTheOldFile) {
+  TempDir dir;
+  EXPECT_THROW(
+      writeCalibrationFile(dir.path() / "missing-dir" / "c.yaml", sampleRecord(Mount::kEyeToHand)),
+      InputError);
+  EXPECT_FALSE(fs::exists(dir.path() / "missing-dir"));
+  fs::create_directory(dir.path() / "adir");
+  EXPECT_THROW(writeCalibrationFile(dir.path() / "adir", sampleRecord(Mount::kEyeToHand)),
+               InputError);
+  EXPECT_TRUE(fs::is_directory(dir.path() / "adir"));
+  EXPECT_TRUE(fs::is_empty(dir.path() / "adir"));
+
+  // Replacing works and keeps the old file's permissions.
+  const fs::path file = dir.path() / "c.yaml";
+  std::ofstream(file) << "old";
+  fs::permissions(file, fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
+  writeFileAtomically(file, "new content\n");
+  EXPECT_EQ(readText(file), "new content\n");
+  EXPECT_EQ(fs::status(file).permissions(),
+            fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
+}
+
+void expectReadError(const std::string& text, int line, const std::string& key,
+                     const std::string& fragment) {
+  TempDir dir;
+  const fs::path file = dir.path() / "calibration.yaml";
+  std::ofstream(file) << text;
+  try {
+    readCalibrationFile(file);
+    ADD_FAILURE() << "no error for: " << fragment;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), file.string());
+    if (line >= 0) {
+      EXPECT_EQ(e.line(), line) << e.what();
+    }
+    EXPECT_EQ(e.key(), key) << e.what();
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
+const std::string kCamera =
+    "camera: {width: 640, height: 480, fx: 600, fy: 600, cx: 320, cy: 240, "
+    "distortion: [0, 0, 0, 0, 0], calibrated: true}\n";
+const std::string kIdentity = "{matrix: [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}";
+
+TEST(CalibrationFile, MinimalHandWrittenFileReads) {
+  TempDir dir;
+  const fs::path file = dir.path() / "c.yaml";
+  std::ofstream(file) << "format: pickcell-calibration-1\nmount: eye_to_hand\n"
+                      << "base_T_camera: {xyz_mm_rpy_deg: {x: 1000, y: 0, z: 500, roll: 180, "
+                         "pitch: 0, yaw: 0}}\n"
+                      << "flange_T_target: " << kIdentity << "\n"
+                      << kCamera;
+  const CalibrationRecord r = readCalibrationFile(file);
+  EXPECT_NEAR(r.robot_T_camera.translation().x(), 1000, 1e-12);
+  EXPECT_NEAR(r.robot_T_camera.linear()(2, 2), -1, 1e-12);
+  EXPECT_TRUE(r.samples.empty());
+}
+
+TEST(CalibrationFile, StrictReading) {
+  const std::string head = "format: pickcell-calibration-1\nmount: eye_to_hand\n";
+  expectReadError("format: other\n", 1, "format", "expected 'pickcell-calibration-1'");
+  expectReadError("format: pickcell-calibration-1\nmount: fixed\n", 2, "mount",
+                  "expected eye_to_hand");
+  expectReadError(head + "flange_T_target: " + kIdentity + "\n" + kCamera, 1, "base_T_camera",
+                  "is missing");
+  // The eye-in-hand key in an eye-to-hand file is unknown there.
+  expectReadError(head + "flange_T_camera: " + kIdentity + "\n", 3, "flange_T_camera",
+                  "not a known key");
+  expectReadError(head + "base_T_camera: {matrix: [1,0,0,0, 0,1,0,0, 0,0,1,0]}\n", 3,
+                  "base_T_camera.matrix", "has 12 entries, expected a list of 16 numbers");
+  expectReadError(head + "base_T_camera: {matrix: [1,0,0,0, 0,1,0,0, 0,0,3,0, 0,0,0,1]}\n", 3,
+                  "base_T_camera.matrix", "not a rigid transform");
+  expectReadError(head +
+                      "base_T_camera: {matrix: [1,0,0,5, 0,1,0,0, 0,0,1,0, 0,0,0,1], "
+                      "xyz_mm_rpy_deg: {x: 0, y: 0, z: 0, roll: 0, pitch: 0, yaw: 0}}\n",
+                  3, "base_T_camera.xyz_mm_rpy_deg", "disagrees with 'matrix'");
+  expectReadError(head + "base_T_camera: " + kIdentity + "\nflange_T_target: " + kIdentity +
+                      "\ncamera: {width: 640}\n",
+                  5, "camera.height", "is missing");
+  expectReadError(head + "base_T_camera: " + kIdentity + "\nflange_T_target: " + kIdentity + "\n" +
+                      kCamera + "samples:\n  - {image: a.png, status: maybe}\n",
+                  7, "samples[0].status", "expected used, outlier or rejected");
+}
+
+TEST(Report, JsonHasTheSameContentAndParses) {
+  const CalibrationRecord r = sampleRecord(Mount::kEyeToHand);
+  const std::string json = report::toJson(report::calibrationDocument(r));
+  const YAML::Node doc = YAML::Load(json);  // JSON is YAML; yaml-cpp parses it
+  EXPECT_EQ(doc["mount"].as<std::string>(), "eye_to_hand");
+  ASSERT_TRUE(doc["base_T_camera"]["matrix"].IsSequence());
+  EXPECT_EQ(doc["base_T_camera"]["matrix"].size(), 16u);
+  EXPECT_EQ(doc["base_T_camera"]["matrix"][3].as<double>(), r.robot_T_camera.matrix()(0, 3));
+  for (const char* key : {"x", "y", "z", "roll", "pitch", "yaw"}) {
+    EXPECT_TRUE(doc["flange_T_target"]["xyz_mm_rpy_deg"][key].IsScalar()) << key;
+  }
+  for (const char* key : {"width", "height", "fx", "fy", "cx", "cy", "distortion", "calibrated"}) {
+    EXPECT_TRUE(doc["camera"][key].IsDefined()) << key;
+  }
+  EXPECT_EQ(doc["counts"]["outliers"].as<int>(), 1);
+  EXPECT_EQ(doc["rms_px"].as<double>(), 0.1234);
+  EXPECT_EQ(doc["samples"].size(), 5u);
+  EXPECT_EQ(doc["samples"][1]["image"].as<std::string>(), r.samples[1].image);
+  EXPECT_EQ(doc["samples"][1]["status"].as<std::string>(), "outlier");
+  // Strict JSON: no raw control characters anywhere, no NaN/Infinity tokens.
+  for (char c : json) EXPECT_FALSE(static_cast<unsigned char>(c) < 0x20 && c != '\n');
+}
+
+TEST(Report, NonFiniteNumbersBecomeNull) {
+  report::Value v = report::Value::map();
+  v.add("a", report::Value::number(std::numeric_limits<double>::quiet_NaN()));
+  v.add("b", report::Value::number(std::numeric_limits<double>::infinity()));
+  v.add("c", report::Value::number(-0.0));
+  v.add("d", report::Value::number(1e-300));
+  const std::string json = report::toJson(v);
+  EXPECT_EQ(json.find("nan"), std::string::npos);
+  EXPECT_EQ(json.find("inf"), std::string::npos);
+  const YAML::Node doc = YAML::Load(json);
+  EXPECT_TRUE(doc["a"].IsNull());
+  EXPECT_TRUE(doc["b"].IsNull());
+  EXPECT_EQ(doc["c"].as<double>(), 0.0);
+  EXPECT_EQ(doc["d"].as<double>(), 1e-300);
+}
+
+TEST(Report, VerifyDocumentHasTheDocumentedKeys) {
+  VerifyReport rep;
+  rep.mode = "holdout";
+  VerifiedSample s;
+  s.image = "a.png";
+  s.ok = true;
+  s.error.x_mm = 0.5;
+  s.error.position_mm = 0.5;
+  VerifiedSample bad;
+  bad.image = "b.png";
+  bad.reason = "target not found";
+  rep.samples = {s, bad};
+  finishReport(rep);
+  const YAML::Node doc = YAML::Load(report::toJson(report::verifyDocument(rep)));
+  ASSERT_EQ(doc["samples"].size(), 1u);
+  EXPECT_EQ(doc["samples"][0]["x"].as<double>(), 0.5);
+  EXPECT_EQ(doc["skipped"][0]["reason"].as<std::string>(), "target not found");
+  for (const char* group : {"max_abs", "rms"}) {
+    for (const char* key : {"x", "y", "z", "roll", "pitch", "yaw", "position_mm", "rotation_deg"}) {
+      EXPECT_TRUE(doc[group][key].IsScalar()) << group << "." << key;
+    }
+  }
+  EXPECT_EQ(doc["max_abs"]["x"].as<double>(), 0.5);
+  EXPECT_EQ(doc["count"].as<int>(), 1);
+  const std::string table = report::verifyTable(rep);
+  EXPECT_NE(table.find("skipped: target not found"), std::string::npos);
+  EXPECT_NE(table.find("Yaw (deg)"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace pickcell::calibration

@@ -1,0 +1,101 @@
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "camera/sim_camera.hpp"
+#include "errors.hpp"
+#include "test_support.hpp"
+
+namespace pickcell::camera {
+namespace {
+
+using std::chrono::milliseconds;
+
+TEST(SimCamera, RenderedCirclesAreWhereTheConfiguredPoseProjectsThem) {
+  SimCamera camera(testing::testSimConfig());
+  EXPECT_FALSE(camera.lastTruth().has_value());
+  const GrabResult r = camera.grab(milliseconds(100));
+  ASSERT_TRUE(r.ok()) << r.message;
+  ASSERT_EQ(r.image.type(), CV_8UC1);
+  EXPECT_EQ(r.image.cols, 512);
+  EXPECT_EQ(r.image.rows, 512);
+  const double error = testing::worstCentroidError(r.image, testing::testIntrinsics(),
+                                                   testing::testTarget(), testing::testPose());
+  ASSERT_GE(error, 0) << "blob count differs from the target's circle count";
+  // Blob centroids of 10 mm circles at 600 mm (~12 px across) sit within ~0.05 px of the
+  // projected centres (perspective bias and noise); 1 mm of pose error moves them by ~1.2 px.
+  EXPECT_LT(error, 0.15);
+
+  ASSERT_TRUE(camera.lastTruth().has_value());
+  EXPECT_EQ(camera.lastTruth()->frame_counter, r.frame_counter);
+  EXPECT_TRUE(camera.lastTruth()->camera_T_target.isApprox(testing::testPose()));
+}
+
+TEST(SimCamera, PoseListCyclesAndTruthFollowsEachFrame) {
+  SimCameraConfig config = testing::testSimConfig();
+  config.camera_T_targets = {testing::testPose(-80, -30, 0), testing::testPose(-60, -10, 15)};
+  SimCamera camera(config);
+  for (int i = 0; i < 4; ++i) {
+    const GrabResult r = camera.grab(milliseconds(100));
+    ASSERT_TRUE(r.ok());
+    const SimTruth truth = *camera.lastTruth();
+    EXPECT_EQ(truth.pose_index, static_cast<std::size_t>(i % 2));
+    EXPECT_TRUE(truth.camera_T_target.isApprox(config.camera_T_targets[i % 2]));
+    const double error = testing::worstCentroidError(r.image, config.intrinsics, config.target,
+                                                     truth.camera_T_target);
+    EXPECT_GE(error, 0);
+    EXPECT_LT(error, 0.15) << "frame " << i;
+  }
+}
+
+TEST(SimCamera, JitterMovesTheTargetInItsPlaneWithinTheAmplitudeAndTruthMatchesTheImage) {
+  SimCameraConfig config = testing::testSimConfig();
+  config.jitter = {8.0, 5.0};
+  config.seed = 7;
+  SimCamera camera(config);
+  const geometry::Transform& nominal = config.camera_T_targets.front();
+  std::vector<geometry::Transform> seen;
+  for (int i = 0; i < 4; ++i) {
+    const GrabResult r = camera.grab(milliseconds(100));
+    ASSERT_TRUE(r.ok());
+    const geometry::Transform truth = camera.lastTruth()->camera_T_target;
+    const geometry::Transform nominal_T_target = nominal.inverse() * truth;
+    EXPECT_LE(std::abs(nominal_T_target.translation().x()), 8.0 + 1e-9);
+    EXPECT_LE(std::abs(nominal_T_target.translation().y()), 8.0 + 1e-9);
+    EXPECT_NEAR(nominal_T_target.translation().z(), 0, 1e-9);
+    // In-plane: the target's z axis does not move.
+    EXPECT_NEAR(nominal_T_target.rotation()(2, 2), 1, 1e-12);
+    EXPECT_LE(geometry::rotationAngleDeg(nominal, truth), 5.0 + 1e-9);
+    const double error =
+        testing::worstCentroidError(r.image, config.intrinsics, config.target, truth);
+    EXPECT_GE(error, 0);
+    EXPECT_LT(error, 0.15) << "frame " << i;
+    seen.push_back(truth);
+  }
+  EXPECT_GT(geometry::translationDistance(seen[0], seen[1]), 0.01) << "jitter not applied";
+
+  // The same seed replays the same poses.
+  SimCamera replay(config);
+  replay.grab(milliseconds(100));
+  EXPECT_TRUE(replay.lastTruth()->camera_T_target.isApprox(seen[0]));
+}
+
+TEST(SimCamera, BadConfigurationThrowsInputError) {
+  SimCameraConfig no_pose = testing::testSimConfig();
+  no_pose.camera_T_targets.clear();
+  EXPECT_THROW(SimCamera{no_pose}, InputError);
+  SimCameraConfig behind = testing::testSimConfig();
+  behind.camera_T_targets = {testing::testPose()};
+  behind.camera_T_targets[0].translation().z() = -10;
+  EXPECT_THROW(SimCamera{behind}, InputError);
+  SimCameraConfig no_camera = testing::testSimConfig();
+  no_camera.intrinsics = {};
+  EXPECT_THROW(SimCamera{no_camera}, InputError);
+  SimCameraConfig tags = testing::testSimConfig();
+  tags.target.type = vision::TargetType::kAprilTag;
+  tags.target.tags = {vision::AprilTagSpec{0, 30, geometry::Transform::Identity()}};
+  EXPECT_THROW(SimCamera{tags}, InputError);
+}
+
+}  // namespace
+}  // namespace pickcell::camera
