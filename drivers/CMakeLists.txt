@@ -7,3 +7,4 @@ target_include_directories(pickcell_modbus PUBLIC ${PROJECT_SOURCE_DIR}/drivers
 target_link_libraries(pickcell_modbus PUBLIC pickcell_cell Threads::Threads
   PRIVATE PkgConfig::MODBUS pickcell_warnings)
 add_subdirectory(camera)
+include(${CMAKE_CURRENT_SOURCE_DIR}/modbus/sim_plc.cmake OPTIONAL)

@@ -2,6 +2,7 @@
 
 #include "app/cli.hpp"
 #include "app/commands.hpp"
+#include "app/registers_command.hpp"
 #include "errors.hpp"
 
 namespace pickcell::app {
@@ -21,6 +22,7 @@ int run(const std::vector<std::string>& args, const Console& console) {
     if (command == "calibrate") return runCalibrate(rest, console);
     if (command == "verify") return runVerify(rest, console);
     if (command == "import-visp") return runImportVisp(rest, console);
+    if (command == "registers") return runRegisters(rest, console);
     console.err << "pickcell: error: unknown command '" << command << "'\n\n" << mainUsage();
     return kExitBadInput;
   } catch (const UsageError& e) {

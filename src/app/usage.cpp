@@ -11,6 +11,7 @@ commands:
   calibrate DATASET     calibrate camera and robot from a dataset directory
   verify DATASET        check a calibration on samples it was not computed from
   import-visp SRC OUT   convert ViSP's hand-eye example data into a dataset directory
+  registers             print the Modbus register map and result codes for the PLC
 
 Run 'pickcell COMMAND --help' for a command's options.
 Exit codes: 0 success, 1 no result (calibration or check failed), 2 usage or input error.

@@ -19,6 +19,8 @@
 
 #include <ceres/rotation.h>
 
+#include <algorithm>
+#include <array>
 #include <utility>
 #include <vector>
 
@@ -78,12 +80,18 @@ class ViewReprojectionResidual {
       r = r_x.transpose() * (r_d.transpose() * (r_m * r_y));
       t = r_x.transpose() * (r_d.transpose() * (r_m * t_y + t_m - t_d) - t_x);
     }
+    // Per point, the constants stay doubles: with Jets, a Jet-by-double product costs a third
+    // of a Jet-by-Jet one, and these loops are most of the solver's time.
     for (std::size_t k = 0; k < object_points_.size(); ++k) {
-      const Vector3 p = r * object_points_[k].cast<T>() + t;
+      const Eigen::Vector3d& q = object_points_[k];
+      T p[3];
+      for (int row = 0; row < 3; ++row) {
+        p[row] = r(row, 0) * q.x() + r(row, 1) * q.y() + r(row, 2) * q.z() + t(row);
+      }
       T pixel[2];
-      vision::projectPoint(intrinsics, p.data(), pixel);
-      residual[2 * k] = (pixel[0] - T(observed_[k].x())) * T(inverse_sigma_);
-      residual[2 * k + 1] = (pixel[1] - T(observed_[k].y())) * T(inverse_sigma_);
+      vision::projectPoint(intrinsics, p, pixel);
+      residual[2 * k] = (pixel[0] - observed_[k].x()) * inverse_sigma_;
+      residual[2 * k + 1] = (pixel[1] - observed_[k].y()) * inverse_sigma_;
     }
     return true;
   }
@@ -102,6 +110,49 @@ class ViewReprojectionResidual {
   std::vector<Eigen::Vector3d> object_points_;
   std::vector<Eigen::Vector2d> observed_;
   double inverse_sigma_;
+};
+
+/// A view's pixel residuals as a function of its pose correction alone, every other block held
+/// at the given values: for the 6-column Jacobian (the information about the correction), at a
+/// fraction of the cost of differentiating all of ViewReprojectionResidual's 29 parameters.
+class ViewResidualOfCorrection {
+ public:
+  /// `view` must outlive this functor; the held values are copied.
+  ViewResidualOfCorrection(const ViewReprojectionResidual& view, const double* camera_q,
+                           const double* camera_t, const double* target_q, const double* target_t,
+                           const double* intrinsics)
+      : view_(view) {
+    std::copy(camera_q, camera_q + 4, camera_q_.begin());
+    std::copy(camera_t, camera_t + 3, camera_t_.begin());
+    std::copy(target_q, target_q + 4, target_q_.begin());
+    std::copy(target_t, target_t + 3, target_t_.begin());
+    std::copy(intrinsics, intrinsics + vision::kIntrinsicParameterCount, intrinsics_.begin());
+  }
+
+  template <typename T>
+  bool operator()(const T* correction, T* residual) const {
+    const auto cq = cast<T>(camera_q_);
+    const auto ct = cast<T>(camera_t_);
+    const auto tq = cast<T>(target_q_);
+    const auto tt = cast<T>(target_t_);
+    const auto k = cast<T>(intrinsics_);
+    return view_(cq.data(), ct.data(), tq.data(), tt.data(), correction, k.data(), residual);
+  }
+
+ private:
+  template <typename T, std::size_t N>
+  static std::array<T, N> cast(const std::array<double, N>& values) {
+    std::array<T, N> out;
+    for (std::size_t i = 0; i < N; ++i) out[i] = T(values[i]);
+    return out;
+  }
+
+  const ViewReprojectionResidual& view_;
+  std::array<double, 4> camera_q_{};
+  std::array<double, 3> camera_t_{};
+  std::array<double, 4> target_q_{};
+  std::array<double, 3> target_t_{};
+  std::array<double, vision::kIntrinsicParameterCount> intrinsics_{};
 };
 
 /// Prior on a per-sample robot pose correction: the recorded pose is a measurement with noise

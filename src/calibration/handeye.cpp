@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <numeric>
 #include <sstream>
 #include <thread>
@@ -28,6 +29,8 @@ constexpr int kMinSamplesEstimate = 6;
 constexpr int kMinSamplesForNoiseEstimate = 5;
 /// At most n / 5 views are flagged as outliers (see flagViews).
 constexpr int kMaxOutlierFractionInverse = 5;
+/// At most this many solves to let the estimated noise levels settle.
+constexpr int kMaxNoiseRounds = 6;
 /// Sane bounds for estimated noise levels.
 constexpr double kMinRobotSigmaMm = 1e-3, kMaxRobotSigmaMm = 5.0;
 constexpr double kMinRobotSigmaDeg = 1e-4, kMaxRobotSigmaDeg = 1.0;
@@ -245,6 +248,7 @@ int countTrue(const std::vector<char>& v) {
 Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
                  const std::vector<Sample>& samples, const Options& options) {
   const auto started = std::chrono::steady_clock::now();
+  const std::clock_t cpu_started = std::clock();
   Result result;
   result.mount = options.mount;
   result.samples_total = static_cast<int>(samples.size());
@@ -255,6 +259,7 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
     result.message = std::move(message);
     result.solve_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    result.cpu_seconds = static_cast<double>(std::clock() - cpu_started) / CLOCKS_PER_SEC;
     return result;
   };
 
@@ -337,10 +342,14 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
   std::vector<char> active = all;
   int iterations = 0;
   std::vector<std::string> notes;
-  // Intermediate solves only need to be near the optimum; the last one polishes.
-  constexpr double kLooseTolerance = 1e-6;
-  constexpr double kTightTolerance = 1e-10;
-  settings.function_tolerance = kLooseTolerance;
+  // Solves that only feed the outlier flagging need not be polished.
+  constexpr double kFlaggingTolerance = 1e-4;
+  constexpr double kTolerance = 1e-10;
+  // Levenberg-Marquardt's default start (a 1e4 trust region) damps the first steps so much that
+  // the steps then grow by 3x per iteration for many iterations; every solve here starts near
+  // enough to its optimum (closed form, then warm starts) for full Gauss-Newton steps, and a
+  // rejected step shrinks the region anyway.
+  settings.initial_trust_region_radius = 1e10;
   auto run = [&](const std::vector<char>& set) {
     const internal::SolveInfo info = bundle.solve(set, settings);
     iterations += info.iterations;
@@ -356,6 +365,7 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
     // Stage 0: plain least squares without the samples the closed form found inconsistent, to
     // bring everything (intrinsics included) near the solution; stage 1: all samples with robust
     // losses, so that grossly wrong poses lose their pull and show as large corrections.
+    settings.function_tolerance = kFlaggingTolerance;
     std::vector<char> consistent = all;
     for (int i : start.inconsistent) consistent[static_cast<std::size_t>(i)] = 0;
     if (countTrue(consistent) >= needed && !start.inconsistent.empty()) {
@@ -373,6 +383,7 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
       active[static_cast<std::size_t>(i)] = !first.outlier[static_cast<std::size_t>(i)];
     if (can_estimate) settings.noise = flag_noise;
   }
+  settings.function_tolerance = kTolerance;
 
   internal::SolveInfo last;
   for (int round = 0; round < 4; ++round) {
@@ -384,18 +395,23 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
     }
     const bool can_estimate =
         options.estimate_robot_sigma && countTrue(active) >= kMinSamplesForNoiseEstimate;
-    settings.function_tolerance = kLooseTolerance;
-    for (int vce = 0; vce < (can_estimate ? 6 : 1); ++vce) {
-      run(active);
+    // The first noise levels from the robust solution rather than from the given (or crudely
+    // estimated) ones: the first re-weighted solve is then already close to the final one.
+    if (can_estimate && round == 0 && options.reject_outliers) {
+      settings.noise = estimateNoise(bundle, active, settings.noise, free_intrinsics);
+    }
+    // Variance components: solve, re-estimate the levels, until they settle. Each solve is
+    // polished (Gauss-Newton converges quadratically from a warm start, so that costs about one
+    // iteration), so the solve whose levels held is the result.
+    for (int vce = 0; vce < (can_estimate ? kMaxNoiseRounds : 1); ++vce) {
+      last = run(active);
       if (!can_estimate) break;
       const NoiseModel next = estimateNoise(bundle, active, settings.noise, free_intrinsics);
-      const double change = relativeChange(settings.noise, next);
+      // A few percent in the weights moves the solution by far less than its uncertainty. The
+      // levels kept are always the ones the last solve used.
+      if (relativeChange(settings.noise, next) < 0.03 || vce + 1 == kMaxNoiseRounds) break;
       settings.noise = next;
-      // A few percent in the weights moves the solution by far less than its uncertainty.
-      if (change < 0.03) break;
     }
-    settings.function_tolerance = kTightTolerance;
-    last = run(active);
     if (!options.reject_outliers) break;
     resolveExcluded(active);
     const Flagging f = flagViews(bundle, active, settings.noise, options.outlier_sigma);

@@ -126,7 +126,10 @@ struct Result {
   /// the expected RMS of the 3-D position error and of the rotation error angle.
   double camera_sigma_mm = 0;
   double camera_sigma_deg = 0;
-  double solve_seconds = 0;
+  double solve_seconds = 0;  ///< wall-clock time of calibrate()
+  /// CPU time of the process during calibrate(), all threads (so also any other thread of the
+  /// caller's process running meanwhile): the work done, independent of the machine's load.
+  double cpu_seconds = 0;
   int iterations = 0;
   std::vector<SampleReport> samples;  ///< in input order
 };

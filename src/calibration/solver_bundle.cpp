@@ -23,6 +23,8 @@ ViewCost* makeViewCost(Mount mount, const View& view, double pixel_sigma) {
       view.object_points, view.image_points, pixel_sigma);
   return new ViewCost(functor, functor->residualCount());
 }
+using CorrectionCost =
+    ceres::AutoDiffCostFunction<ViewResidualOfCorrection, ceres::DYNAMIC, kCorrectionSize>;
 using PriorCost =
     ceres::AutoDiffCostFunction<PoseCorrectionPrior, kCorrectionSize, kCorrectionSize>;
 
@@ -160,6 +162,7 @@ ceres::Solver::Options solverOptions(const Bundle::Settings& settings) {
   options.gradient_tolerance = 1e-12;
   options.parameter_tolerance = 1e-10;
   options.logging_type = ceres::SILENT;
+  options.initial_trust_region_radius = settings.initial_trust_region_radius;
   return options;
 }
 
@@ -319,8 +322,17 @@ ViewStats Bundle::stats(int view_index, const NoiseModel& noise, bool with_infor
   const int rows = cost->num_residuals();
   std::vector<double> residual(static_cast<std::size_t>(rows));
   Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> jacobian(rows, 6);
-  double* jacobians[] = {nullptr, nullptr, nullptr, nullptr, jacobian.data(), nullptr};
-  cost->Evaluate(parameters, residual.data(), with_information ? jacobians : nullptr);
+  if (with_information) {
+    // Only the correction's columns are needed: differentiate with respect to it alone.
+    const CorrectionCost correction_cost(
+        new ViewResidualOfCorrection(cost->functor(), camera_q_.data(), camera_t_.data(),
+                                     target_q_.data(), target_t_.data(), intrinsics_.data()),
+        rows);
+    double* jacobians[] = {jacobian.data()};
+    correction_cost.Evaluate(&parameters[4], residual.data(), jacobians);
+  } else {
+    cost->Evaluate(parameters, residual.data(), nullptr);
+  }
   ViewStats s;
   s.points = rows / 2;
   for (int p = 0; p < s.points; ++p) {

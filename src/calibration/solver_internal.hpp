@@ -76,6 +76,10 @@ class Bundle {
     int max_iterations = 100;
     /// Relative cost change that ends a solve; loose for intermediate solves.
     double function_tolerance = 1e-10;
+    /// Levenberg-Marquardt's starting trust region (Ceres' default 1e4). A solve that starts
+    /// near its optimum (warm start) should start large: the default damping then costs several
+    /// iterations of slowly growing steps before the Gauss-Newton step is taken.
+    double initial_trust_region_radius = 1e4;
   };
 
   /// Solves for everything over the views with active[i] true, starting from the current state.

@@ -43,9 +43,12 @@ bool estimateViewPoses(const vision::CameraIntrinsics& camera, std::vector<View>
     cv::Mat rvec, tvec;
     bool ok = false;
     try {
-      const int method = isPlanar(view.object_points) ? cv::SOLVEPNP_IPPE : cv::SOLVEPNP_SQPNP;
-      ok = cv::solvePnP(object, image, k, dist, rvec, tvec, false, method);
-      if (ok) cv::solvePnPRefineLM(object, image, k, dist, rvec, tvec);
+      // IPPE's planar solution is close enough to start the bundle, which refines every pose;
+      // an LM refinement here would cost more than all the other start values together.
+      const bool planar = isPlanar(view.object_points);
+      ok = cv::solvePnP(object, image, k, dist, rvec, tvec, false,
+                        planar ? cv::SOLVEPNP_IPPE : cv::SOLVEPNP_SQPNP);
+      if (ok && !planar) cv::solvePnPRefineLM(object, image, k, dist, rvec, tvec);
     } catch (const std::exception& e) {
       *failure = "PnP failed for sample '" + view.name + "': " + e.what();
       return false;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -139,7 +140,9 @@ cv::Ptr<cv::SimpleBlobDetector> makeBlobDetector(const cv::Mat& gray, int point_
   p.filterByColor = true;
   p.blobColor = dark ? 0 : 255;
   p.filterByArea = true;
-  p.minArea = 8;  // about 3 px across: below that the centre cannot be refined anyway
+  // About 3 px across: below that the centre cannot be refined anyway. The same at every pyramid
+  // level, so a level passes smaller circles on to the finer levels.
+  p.minArea = 8;
   // A feature cannot cover more than its share of the image.
   p.maxArea = static_cast<float>(gray.total()) / static_cast<float>(std::max(point_count, 1));
   p.filterByCircularity = true;
@@ -151,65 +154,159 @@ cv::Ptr<cv::SimpleBlobDetector> makeBlobDetector(const cv::Mat& gray, int point_
   return cv::SimpleBlobDetector::create(p);
 }
 
+// Blob candidates of one polarity in `image`, cleaned for the grid search.
+std::vector<cv::KeyPoint> circleCandidates(const cv::Mat& image, int point_count, bool dark) {
+  std::vector<cv::KeyPoint> detected;
+  makeBlobDetector(image, point_count, dark)->detect(image, detected);
+  // At steep views the blob detector reports some circles twice, the second a few pixels off
+  // (a separate group of thresholds); those extra candidates defeat the grid search. Two real
+  // circles cannot lie within each other's radius: of such a pair, keep the larger blob.
+  std::sort(detected.begin(), detected.end(),
+            [](const cv::KeyPoint& a, const cv::KeyPoint& b) { return a.size > b.size; });
+  std::vector<cv::KeyPoint> keypoints;
+  for (const auto& kp : detected) {
+    const bool duplicate = std::any_of(keypoints.begin(), keypoints.end(), [&](const auto& kept) {
+      return std::hypot(kp.pt.x - kept.pt.x, kp.pt.y - kept.pt.y) < 0.5 * kept.size;
+    });
+    if (!duplicate) keypoints.push_back(kp);
+  }
+  // The grid's circles are the majority and of similar size: drop blobs far from the median
+  // size (board corners, background patches), which confuse the grid search.
+  if (keypoints.size() > static_cast<std::size_t>(point_count)) {
+    std::vector<float> sizes;
+    for (const auto& kp : keypoints) sizes.push_back(kp.size);
+    std::nth_element(sizes.begin(), sizes.begin() + static_cast<long>(sizes.size() / 2),
+                     sizes.end());
+    const float median = sizes[sizes.size() / 2];
+    std::vector<cv::KeyPoint> kept;
+    for (const auto& kp : keypoints) {
+      if (kp.size > 0.4f * median && kp.size < 2.5f * median) kept.push_back(kp);
+    }
+    if (kept.size() >= static_cast<std::size_t>(point_count)) keypoints = kept;
+  }
+  return keypoints;
+}
+
+// The grid labellings findCirclesGrid makes of the candidates, cheapest finder first: the
+// clustering finder takes a fraction of a millisecond, the default one ~10 ms for 63 points but
+// copes better with stray candidates. `accept` decides whether a labelling is used; the next
+// finder runs only when it is not.
+template <typename Accept>
+bool findGrid(const std::vector<cv::KeyPoint>& keypoints, const TargetSpec& target,
+              const Accept& accept) {
+  if (keypoints.size() < static_cast<std::size_t>(target.pointCount())) return false;
+  const cv::Size pattern(target.cols, target.rows);
+  const int base_flags = target.type == TargetType::kCirclesAsymmetric
+                             ? cv::CALIB_CB_ASYMMETRIC_GRID
+                             : cv::CALIB_CB_SYMMETRIC_GRID;
+  std::vector<cv::Point2f> candidates;
+  for (const auto& kp : keypoints) candidates.push_back(kp.pt);
+  // With no blob detector, findCirclesGrid takes the candidate points themselves.
+  for (const int extra : {static_cast<int>(cv::CALIB_CB_CLUSTERING), 0}) {
+    std::vector<cv::Point2f> centres;
+    const bool found = cv::findCirclesGrid(candidates, pattern, centres, base_flags | extra,
+                                           nullptr, cv::CirclesGridFinderParameters());
+    if (found && centres.size() == static_cast<std::size_t>(target.pointCount()) &&
+        accept(centres)) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// The number of 2x pyrDown levels above the full image searched first. The blob detector's cost
+// goes with the pixel count (~130 ms at 1920 x 1200), so such an image is searched at 480 x 300
+// first; circles too small there (under ~13 px at full resolution, as minArea holds at every
+// level) are found on the finer levels.
+int coarsestLevel(const cv::Mat& gray, const DetectorOptions& options) {
+  constexpr int kMinLevelSide = 240;  // px: the smallest image side searched
+  constexpr int kMaxLevels = 3;
+  // The blob detector's own centres are only comparable at full resolution.
+  if (options.refinement == CentreRefinement::kNone) return 0;
+  const int limit = options.pyramid_levels >= 0 ? std::min(options.pyramid_levels, 8) : kMaxLevels;
+  int level = 0;
+  while (level < limit && (std::min(gray.cols, gray.rows) >> (level + 1)) >=
+                              (options.pyramid_levels >= 0 ? 16 : kMinLevelSide)) {
+    ++level;
+  }
+  return level;
+}
+
+bool isAmbiguous(const detail::GridLabelling& labelling) {
+  return labelling.failure.find("ambiguous") != std::string::npos;
+}
+
 Detection detectCircles(const cv::Mat& gray, const TargetSpec& target,
                         const DetectorOptions& options) {
-  const bool asymmetric = target.type == TargetType::kCirclesAsymmetric;
-  const cv::Size pattern(target.cols, target.rows);
-  const int base_flags = asymmetric ? cv::CALIB_CB_ASYMMETRIC_GRID : cv::CALIB_CB_SYMMETRIC_GRID;
-  std::size_t best_blob_count = 0;
-  // Dark circles first (the usual print); light-on-dark when that fails.
-  for (const bool dark : {true, false}) {
-    std::vector<cv::KeyPoint> keypoints;
-    makeBlobDetector(gray, target.pointCount(), dark)->detect(gray, keypoints);
-    // The grid's circles are the majority and of similar size: drop blobs far from the median
-    // size (board corners, background patches), which confuse the grid search.
-    if (keypoints.size() > static_cast<std::size_t>(target.pointCount())) {
-      std::vector<float> sizes;
-      for (const auto& kp : keypoints) sizes.push_back(kp.size);
-      std::nth_element(sizes.begin(), sizes.begin() + static_cast<long>(sizes.size() / 2),
-                       sizes.end());
-      const float median = sizes[sizes.size() / 2];
-      std::vector<cv::KeyPoint> kept;
-      for (const auto& kp : keypoints) {
-        if (kp.size > 0.4f * median && kp.size < 2.5f * median) kept.push_back(kp);
-      }
-      if (kept.size() >= static_cast<std::size_t>(target.pointCount())) keypoints = kept;
-    }
-    best_blob_count = std::max(best_blob_count, keypoints.size());
-    if (keypoints.size() < static_cast<std::size_t>(target.pointCount())) continue;
-    std::vector<cv::Point2f> candidates;
-    for (const auto& kp : keypoints) candidates.push_back(kp.pt);
-    std::vector<cv::Point2f> centres;
-    bool found = false;
-    // With no blob detector, findCirclesGrid takes the candidate points themselves.
-    for (const int extra : {0, static_cast<int>(cv::CALIB_CB_CLUSTERING)}) {
-      centres.clear();
-      found = cv::findCirclesGrid(candidates, pattern, centres, base_flags | extra, nullptr,
-                                  cv::CirclesGridFinderParameters());
-      if (found && centres.size() == static_cast<std::size_t>(target.pointCount())) break;
-      found = false;
-    }
-    if (!found) continue;
-    std::vector<Vector2d> coarse;
-    std::vector<double> diameters;
-    for (const auto& c : centres) {
-      coarse.emplace_back(c.x, c.y);
-      double best = std::numeric_limits<double>::infinity();
-      double size = 0;
-      for (const auto& kp : keypoints) {
-        const double dist = std::hypot(kp.pt.x - c.x, kp.pt.y - c.y);
-        if (dist < best) {
-          best = dist;
-          size = kp.size;
+  std::vector<cv::Mat> pyramid = {gray};
+  for (int level = 1; level <= coarsestLevel(gray, options); ++level) {
+    cv::Mat down;
+    cv::pyrDown(pyramid.back(), down);
+    pyramid.push_back(down);
+  }
+  std::size_t best_blob_count = 0;  // at full resolution, for the failure message
+  std::string order_failure;        // why the last grid found gave no order
+  detail::GridLabelling result;
+  // A grid found on a coarse level whose centres could not all be refined goes to full
+  // resolution: an unrefined centre from a coarse level is off by up to a pixel.
+  bool full_resolution_only = false;
+  for (int level = static_cast<int>(pyramid.size()) - 1; level >= 0; --level) {
+    if (full_resolution_only && level > 0) continue;
+    const cv::Mat& image = pyramid[static_cast<std::size_t>(level)];
+    // pyrDown's pixel (x, y) is centred on the finer level's pixel (2x, 2y).
+    const double scale = static_cast<double>(1 << level);
+    // Dark circles first (the usual print); light-on-dark when that fails.
+    for (const bool dark : {true, false}) {
+      const std::vector<cv::KeyPoint> keypoints =
+          circleCandidates(image, target.pointCount(), dark);
+      if (level == 0) best_blob_count = std::max(best_blob_count, keypoints.size());
+      // Refines a labelling at full resolution and orders it; true when that settles the image.
+      const auto accept = [&](const std::vector<cv::Point2f>& centres) {
+        std::vector<Vector2d> coarse;
+        std::vector<double> diameters;
+        for (const auto& c : centres) {
+          coarse.emplace_back(scale * c.x, scale * c.y);
+          double best = std::numeric_limits<double>::infinity();
+          double size = 0;
+          for (const auto& kp : keypoints) {
+            const double dist = std::hypot(kp.pt.x - c.x, kp.pt.y - c.y);
+            if (dist < best) {
+              best = dist;
+              size = kp.size;
+            }
+          }
+          diameters.push_back(best < 2.0 ? scale * size : 0.0);
+          if (std::getenv("B2DBG") && best > 1e-3) std::fprintf(stderr, "centre %.2f %.2f off candidate by %.3f\n", c.x, c.y, best);
         }
-      }
-      diameters.push_back(best < 2.0 ? size : 0.0);
+        // A labelling that is no image of the layout is dropped before the costly refinement.
+        const detail::GridLabelling check =
+            detail::canonicalGridOrder(coarse, target, options.ambiguity_margin_deg);
+        if (!check.ok && !isAmbiguous(check)) {
+          order_failure = check.failure;
+          return false;
+        }
+        int unrefined = 0;
+        const auto refined = detail::refineCircleCentres(gray, coarse, diameters, dark,
+                                                         options.refinement, &unrefined);
+        if (level > 0 && unrefined > 0) {
+          full_resolution_only = true;
+          return false;
+        }
+        result = detail::canonicalGridOrder(refined, target, options.ambiguity_margin_deg);
+        // An ambiguous order is a property of the view, the same at every level.
+        if (result.ok || isAmbiguous(result)) return true;
+        order_failure = result.failure;
+        return false;
+      };
+      if (findGrid(keypoints, target, accept)) return fromGrid(result);
+      if (full_resolution_only) break;
     }
-    const auto refined =
-        detail::refineCircleCentres(gray, coarse, diameters, dark, options.refinement);
-    return fromGrid(detail::canonicalGridOrder(refined, target, options.ambiguity_margin_deg));
   }
   Detection d;
+  if (!order_failure.empty()) {
+    d.failure = order_failure;
+    return d;
+  }
   d.failure = "target not found: " + std::to_string(best_blob_count) + " circle candidates for a " +
               std::to_string(target.cols) + " x " + std::to_string(target.rows) + " " +
               std::string(targetTypeName(target.type)) + " grid of " +

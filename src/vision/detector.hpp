@@ -54,6 +54,12 @@ struct DetectorOptions {
   /// Reject when the board x axis is within this angle of a direction where two symmetric
   /// labellings tie (see the order rule above).
   double ambiguity_margin_deg = 20.0;
+  /// Circle grids: how many 2x-downscaled (pyrDown) copies of the image are searched for the
+  /// grid before the image itself, coarsest first; centres are always refined on the full image.
+  /// -1: automatic (as many as keep the smaller image side >= 240 px, at most 3; 2 for
+  /// 1920 x 1200). 0: search the full image only. Circles too small on a level (under ~3 px
+  /// across there) are found on the finer ones, at extra cost.
+  int pyramid_levels = -1;
 };
 
 /// Detects the target in an 8-bit greyscale image. Dark-on-light and light-on-dark both work.

@@ -48,11 +48,29 @@ Patch makePatch(const cv::Mat& gray, const Vector2d& c, double half) {
 }
 
 // The elliptical window grown by `t` pixels: q1^2 / (a + t)^2 + q2^2 / (b + t)^2 <= 1.
-double windowValue(const BlobShape& s, const Vector2d& c, double t, const Vector2d& p) {
-  const Vector2d q = s.axes.transpose() * (p - c);
+// `q` is p - c in the blob's axes.
+double windowValueAt(const BlobShape& s, const Vector2d& q, double t) {
   const double ea = s.a + t;
   const double eb = s.b + t;
   return (q.x() * q.x()) / (ea * ea) + (q.y() * q.y()) / (eb * eb);
+}
+
+double windowValue(const BlobShape& s, const Vector2d& c, double t, const Vector2d& p) {
+  return windowValueAt(s, s.axes.transpose() * (p - c), t);
+}
+
+// The patch pixels (patch coordinates, end exclusive) that can lie in the window W(t) about `c`:
+// its bounding box with a pixel to spare. Loops over the window skip the rest of the patch.
+cv::Rect windowBox(const Patch& patch, const BlobShape& s, const Vector2d& c, double t) {
+  const double ea = s.a + t;
+  const double eb = s.b + t;
+  const double hx = std::hypot(ea * s.axes(0, 0), eb * s.axes(0, 1)) + 1.0;
+  const double hy = std::hypot(ea * s.axes(1, 0), eb * s.axes(1, 1)) + 1.0;
+  const int x0 = std::max(0, static_cast<int>(std::floor(c.x() - hx)) - patch.rect.x);
+  const int y0 = std::max(0, static_cast<int>(std::floor(c.y() - hy)) - patch.rect.y);
+  const int x1 = std::min(patch.pixels.cols, static_cast<int>(std::ceil(c.x() + hx)) + 1 - patch.rect.x);
+  const int y1 = std::min(patch.pixels.rows, static_cast<int>(std::ceil(c.y() + hy)) + 1 - patch.rect.y);
+  return {x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
 }
 
 // Segments the blob at `c`; false when no blob of the expected polarity is there.
@@ -163,18 +181,22 @@ WindowStats centroidInWindow(const Patch& patch, const BlobShape& shape, const V
   double interior_sum = 0;
   int interior_n = 0;
   const double ring_inner = std::max(margin - 1.5, 0.5);
-  for (int y = 0; y < patch.pixels.rows; ++y) {
-    for (int x = 0; x < patch.pixels.cols; ++x) {
+  const cv::Rect box = windowBox(patch, shape, c, margin);
+  in_p.reserve(static_cast<std::size_t>(box.area()));
+  in_i.reserve(static_cast<std::size_t>(box.area()));
+  for (int y = box.y; y < box.y + box.height; ++y) {
+    for (int x = box.x; x < box.x + box.width; ++x) {
       const Vector2d p(x + patch.rect.x, y + patch.rect.y);
-      if (windowValue(shape, c, margin, p) > 1.0) continue;
+      const Vector2d q = shape.axes.transpose() * (p - c);
+      if (windowValueAt(shape, q, margin) > 1.0) continue;
       const double v = patch.pixels.at<std::uint8_t>(y, x);
       in_p.push_back(p);
       in_i.push_back(v);
-      if (windowValue(shape, c, ring_inner, p) > 1.0) {
+      if (windowValueAt(shape, q, ring_inner) > 1.0) {
         ring_p.push_back(p);
         ring_i.push_back(v);
       }
-      if (windowValue(shape, c, -0.5 * shape.b, p) <= 1.0) {
+      if (windowValueAt(shape, q, -0.5 * shape.b) <= 1.0) {
         interior_sum += v;
         ++interior_n;
       }
@@ -201,10 +223,12 @@ WindowStats centroidInWindow(const Patch& patch, const BlobShape& shape, const V
 double safeMargin(const Patch& patch, const BlobShape& shape, const cv::Mat& other_blobs) {
   cv::Mat near_others;
   cv::dilate(other_blobs, near_others, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
-  for (double margin = 4.0; margin >= 1.5; margin -= 0.5) {
+  constexpr double kMaxMargin = 4.0;
+  const cv::Rect box = windowBox(patch, shape, shape.centre, kMaxMargin + 1.0);
+  for (double margin = kMaxMargin; margin >= 1.5; margin -= 0.5) {
     bool clear = true;
-    for (int y = 0; y < patch.pixels.rows && clear; ++y) {
-      for (int x = 0; x < patch.pixels.cols && clear; ++x) {
+    for (int y = box.y; y < box.y + box.height && clear; ++y) {
+      for (int x = box.x; x < box.x + box.width && clear; ++x) {
         const Vector2d p(x + patch.rect.x, y + patch.rect.y);
         const bool border =
             x == 0 || y == 0 || x == patch.pixels.cols - 1 || y == patch.pixels.rows - 1;
@@ -248,22 +272,42 @@ bool ellipseFitCentre(const cv::Mat& gray, const BlobShape& shape, const WindowS
     const double ea = shape.a + margin;
     const double eb = shape.b + margin;
     const double length = 1.0 / std::sqrt(q.x() * q.x() / (ea * ea) + q.y() * q.y() / (eb * eb));
-    double prev_t = 0;
-    double prev_d = std::numeric_limits<double>::quiet_NaN();
-    for (double t = 0; t <= length; t += kStep) {
-      const Vector2d p = c + t * dir;
+    // Mid-level offset at sample i (t = i * kStep); NaN outside the image.
+    const auto offset = [&](int i) {
+      const Vector2d p = c + (i * kStep) * dir;
       const double v = bilinear(gray, p.x(), p.y());
-      if (std::isnan(v)) break;
+      if (std::isnan(v)) return v;
       const double bg = stats.background.dot(Eigen::Vector3d(1.0, p.x(), p.y()));
-      const double d = v - 0.5 * (bg + stats.feature_level);  // changes sign at the edge
-      if (!std::isnan(prev_d) && ((prev_d < 0) != (d < 0))) {
-        const double te = prev_t + (t - prev_t) * prev_d / (prev_d - d);
-        const Vector2d e = c + te * dir;
-        edge.emplace_back(static_cast<float>(e.x()), static_cast<float>(e.y()));
-        break;
+      return v - 0.5 * (bg + stats.feature_level);  // changes sign at the edge
+    };
+    const int last = static_cast<int>(std::floor(length / kStep));
+    double prev_d = offset(0);
+    if (std::isnan(prev_d)) continue;
+    // The first sign change along the ray: coarse steps first (a sign change between two
+    // samples a coarse step apart), then the fine samples of that step only, which cuts the
+    // samples to about a third. The steps are short enough against the blurred edge that a
+    // double crossing inside one (noise) is not a concern.
+    constexpr int kCoarse = 4;
+    for (int i0 = 0; i0 < last;) {
+      const int i1 = std::min(i0 + kCoarse, last);
+      const double d1 = offset(i1);
+      if (!std::isnan(d1) && (prev_d < 0) == (d1 < 0)) {
+        i0 = i1;
+        prev_d = d1;
+        continue;
       }
-      prev_t = t;
-      prev_d = d;
+      for (int i = i0 + 1; i <= i1; ++i) {
+        const double d = i == i1 ? d1 : offset(i);
+        if (std::isnan(d)) break;
+        if ((prev_d < 0) != (d < 0)) {
+          const double te = (i - 1 + prev_d / (prev_d - d)) * kStep;
+          const Vector2d e = c + te * dir;
+          edge.emplace_back(static_cast<float>(e.x()), static_cast<float>(e.y()));
+          break;
+        }
+        prev_d = d;
+      }
+      break;  // an edge, or the image border
     }
   }
   if (edge.size() < kRays * 3 / 4) return false;
@@ -277,10 +321,12 @@ bool ellipseFitCentre(const cv::Mat& gray, const BlobShape& shape, const WindowS
 
 std::vector<Vector2d> refineCircleCentres(const cv::Mat& gray, const std::vector<Vector2d>& coarse,
                                           const std::vector<double>& diameters_px, bool dark,
-                                          CentreRefinement method) {
+                                          CentreRefinement method, int* unrefined) {
   std::vector<Vector2d> refined = coarse;
+  if (unrefined != nullptr) *unrefined = 0;
   if (method == CentreRefinement::kNone) return refined;
   for (std::size_t k = 0; k < coarse.size(); ++k) {
+    if (unrefined != nullptr) ++*unrefined;  // until it is refined below
     double nn = std::numeric_limits<double>::infinity();
     for (std::size_t m = 0; m < coarse.size(); ++m) {
       if (m != k) nn = std::min(nn, (coarse[m] - coarse[k]).norm());
@@ -314,6 +360,7 @@ std::vector<Vector2d> refineCircleCentres(const cv::Mat& gray, const std::vector
       if (ellipseFitCentre(gray, shape, stats, c, margin, &e)) c = e;
     }
     refined[k] = c;
+    if (unrefined != nullptr) --*unrefined;
   }
   return refined;
 }

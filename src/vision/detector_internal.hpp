@@ -27,11 +27,12 @@ GridLabelling canonicalGridOrder(const std::vector<Eigen::Vector2d>& points,
                                  const cv::Mat* gray = nullptr);
 
 /// Refines coarse circle centres. `diameters_px` are rough blob diameters (<= 0: unknown).
-/// `dark` is the feature polarity (dark circles on a light board).
+/// `dark` is the feature polarity (dark circles on a light board). A centre that cannot be
+/// refined (no clean window around it) is returned as given; `unrefined` (optional) counts them.
 std::vector<Eigen::Vector2d> refineCircleCentres(const cv::Mat& gray,
                                                  const std::vector<Eigen::Vector2d>& coarse,
                                                  const std::vector<double>& diameters_px, bool dark,
-                                                 CentreRefinement method);
+                                                 CentreRefinement method, int* unrefined = nullptr);
 
 /// AprilTag detection through ViSP (detector_apriltag_visp.cpp, compiled as C++17).
 Detection detectAprilTags(const cv::Mat& gray, const TargetSpec& target);

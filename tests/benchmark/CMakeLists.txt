@@ -7,3 +7,4 @@ target_link_libraries(pickcell_bench_opencv PUBLIC pickcell_geometry ${OpenCV_LI
 add_executable(pickcell-bench-calibration calibration_benchmark_main.cpp)
 target_link_libraries(pickcell-bench-calibration PRIVATE pickcell_bench_opencv pickcell_synth
   pickcell_calibration pickcell_warnings)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cell_benchmark.cmake OPTIONAL)

@@ -118,6 +118,7 @@ struct Row {
   double max_rotation_deg = 0;
   double rms_position_mm = 0;
   double solve_seconds = 0;
+  double cpu_seconds = -1;  ///< -1: not measured
   int outliers = -1;  ///< -1: the method has no outlier detection
   bool ok = true;
 };
@@ -195,6 +196,7 @@ SeedOutcome runSeed(const Args& args, std::uint64_t seed, double* images_per_sec
     Row row = verifyRow(name, cell, result.camera, result.robot_T_camera, result.robot_T_target,
                         validation, object_points);
     row.solve_seconds = result.solve_seconds;
+    row.cpu_seconds = result.cpu_seconds;
     row.outliers = result.outliers;
     row.ok = row.ok && result.status == calibration::Status::kSuccess;
     out.rows.push_back(row);
@@ -298,21 +300,24 @@ SeedOutcome runSeed(const Args& args, std::uint64_t seed, double* images_per_sec
 
 void printTable(std::uint64_t seed, const SeedOutcome& outcome) {
   std::printf("\nseed %llu\n", static_cast<unsigned long long>(seed));
-  std::printf("| %-40s | %9s | %9s | %10s | %10s | %10s | %8s | %8s |\n", "method",
+  std::printf("| %-40s | %9s | %9s | %10s | %10s | %10s | %8s | %8s | %8s |\n", "method",
               "cam mm", "cam deg", "max pos mm", "max rot deg", "rms pos mm", "solve s",
-              "outliers");
-  std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(42, '-').c_str(),
+              "cpu s", "outliers");
+  std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(42, '-').c_str(),
               std::string(11, '-').c_str(), std::string(11, '-').c_str(),
               std::string(12, '-').c_str(), std::string(12, '-').c_str(),
               std::string(12, '-').c_str(), std::string(10, '-').c_str(),
-              std::string(10, '-').c_str());
+              std::string(10, '-').c_str(), std::string(10, '-').c_str());
   for (const Row& r : outcome.rows) {
     const std::string outliers = r.outliers < 0 ? "-" : std::to_string(r.outliers);
-    std::printf("| %-40s | %9.4f | %9.5f | %10.4f | %10.5f | %10.4f | %8.3f | %8s |%s\n",
+    char cpu[32] = "-";
+    if (r.cpu_seconds >= 0) std::snprintf(cpu, sizeof cpu, "%.3f", r.cpu_seconds);
+    std::printf("| %-40s | %9.4f | %9.5f | %10.4f | %10.5f | %10.4f | %8.3f | %8s | %8s |%s\n",
                 r.method.c_str(), r.camera_mm, r.camera_deg, r.max_position_mm,
-                r.max_rotation_deg, r.rms_position_mm, r.solve_seconds, outliers.c_str(),
+                r.max_rotation_deg, r.rms_position_mm, r.solve_seconds, cpu, outliers.c_str(),
                 r.ok ? "" : " (failed)");
   }
+  std::printf("solve s: wall-clock; cpu s: CPU time of the process during calibrate()\n");
   std::printf("targets: %s\n", outcome.pass ? "all met" : "NOT MET");
   for (const auto& f : outcome.failures) std::printf("  not met: %s\n", f.c_str());
 }
@@ -334,6 +339,7 @@ int main(int argc, char** argv) {
     printTable(static_cast<std::uint64_t>(s), outcome);
     std::printf("detection throughput: %.1f images/s on %u threads\n", images_per_second,
                 std::max(1u, std::thread::hardware_concurrency()));
+    std::fflush(stdout);  // one seed takes about a minute: show each table as it is done
     all = all && outcome.pass;
   }
   std::printf("\nall seeds: %s\n", all ? "targets met" : "targets NOT met");

@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "geometry/transform.hpp"
+#include "synth_cell.hpp"
 #include "vision/camera_model.hpp"
 #include "vision/detector.hpp"
 #include "vision/detector_internal.hpp"
@@ -212,6 +213,87 @@ TEST(Detector, SmallCirclesStillSubPixel) {
       ellipse.max);
   EXPECT_LT(ellipse.finalRms(), 0.05);
   EXPECT_LT(centroid.finalRms(), 0.05);
+}
+
+// The largest distance between the points of two detections of the same image, by object index.
+double largestDifference(const Detection& a, const Detection& b) {
+  EXPECT_EQ(a.image_points.size(), b.image_points.size());
+  std::vector<Vector2d> by_index(a.image_points.size(), Vector2d::Constant(1e9));
+  for (std::size_t k = 0; k < a.image_points.size(); ++k) {
+    by_index[static_cast<std::size_t>(a.object_indices[k])] = a.image_points[k];
+  }
+  double worst = 0;
+  for (std::size_t k = 0; k < b.image_points.size(); ++k) {
+    worst = std::max(worst, (by_index[static_cast<std::size_t>(b.object_indices[k])] -
+                             b.image_points[k]).norm());
+  }
+  return worst;
+}
+
+TEST(Detector, PyramidSearchGivesTheFullResolutionCentres) {
+  // Frames of the default synthetic cell (1920 x 1200, 29 px circles). Samples 38, 49, 127 and
+  // 161 are steep views where the full-resolution blob detector finds 66-76 candidates for 63
+  // circles and the grid search used to fail; the coarse levels see clean blobs.
+  const synth::SyntheticCell cell = synth::generateCell(synth::SceneConfig{});
+  const synth::CellRenderer renderer(cell);
+  const TargetSpec& t = cell.config.target;
+  DetectorOptions full_only;
+  full_only.pyramid_levels = 0;
+  int compared = 0;
+  for (const int i : {0, 38, 49, 77, 127, 161}) {
+    const synth::SyntheticSample& sample = cell.calibration[static_cast<std::size_t>(i)];
+    const cv::Mat image = renderer.render(sample);
+    const Detection d = detectTarget(image, t);
+    ASSERT_TRUE(d.found) << "sample " << i << ": " << d.failure;
+    ASSERT_EQ(d.image_points.size(), static_cast<std::size_t>(t.pointCount()));
+    // The order: every point near the projection of its own circle's centre (the disk centroid
+    // differs from it by a few hundredths of a pixel; neighbours are ~40 px apart).
+    ErrorStats e;
+    accumulateCentroidErrors(d, cell.config.true_camera, t, sample.camera_T_target, &e);
+    EXPECT_LT(e.max, 0.06) << "sample " << i;
+    const std::vector<Vector2d> truth = cell.trueImagePoints(sample);
+    for (std::size_t k = 0; k < d.image_points.size(); ++k) {
+      ASSERT_LT((d.image_points[k] - truth[static_cast<std::size_t>(d.object_indices[k])]).norm(),
+                0.2)
+          << "sample " << i << " point " << k;
+    }
+    const Detection full = detectTarget(image, t, full_only);
+    if (!full.found) {
+      std::printf("[ report ] sample %d: full-resolution search alone: %s\n", i,
+                  full.failure.c_str());
+      continue;
+    }
+    ++compared;
+    // Refined on the same full-resolution pixels: the same centres.
+    EXPECT_LT(largestDifference(d, full), 0.005) << "sample " << i;
+  }
+  EXPECT_GE(compared, 2);
+}
+
+TEST(Detector, SmallCirclesOnAFullHdImageAreFoundOnFinerLevels) {
+  // 12 mm circles at 3 m and 4.5 m with fx 2400: ~9.6 and ~6.4 px across, under 3 px on the
+  // coarsest level searched first.
+  const CameraIntrinsics camera = fullHdCamera();
+  const PixelRayGrid rays(camera);
+  const TargetSpec t = grid(TargetType::kCirclesAsymmetric, 9, 7, 20.0, 12.0);
+  std::mt19937_64 rng(13);
+  DetectorOptions full_only;
+  full_only.pyramid_levels = 0;
+  for (const double distance : {3000.0, 4500.0}) {
+    const Transform pose = viewOf(t, distance, 7.0, 25.0);
+    const cv::Mat image = renderTarget(rays, t, pose, standardOptions(), rng);
+    const Detection d = detectTarget(image, t);
+    ASSERT_TRUE(d.found) << distance << " mm: " << d.failure;
+    ErrorStats e;
+    accumulateCentroidErrors(d, camera, t, pose, &e);
+    std::printf("[ report ] %.0f px circles on 1920x1200: rms %.4f max %.4f px\n",
+                12.0 * camera.fx / distance, e.finalRms(), e.max);
+    EXPECT_LT(e.finalRms(), 0.05) << distance;
+    EXPECT_LT(e.max, 0.15) << distance;
+    const Detection full = detectTarget(image, t, full_only);
+    ASSERT_TRUE(full.found) << full.failure;
+    EXPECT_LT(largestDifference(d, full), 0.005) << distance;
+  }
 }
 
 TEST(Detector, PerspectiveBiasOfTheDiskCentroid) {

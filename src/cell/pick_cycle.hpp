@@ -1,0 +1,146 @@
+// The pick cycle (the seed's 3.2 and 3.3): one image of the work target in, one flange setpoint
+// (or a documented result code) out:
+//
+//   detect the job's target -> PnP -> base_T_flange = base_T_camera * camera_T_work * work_T_flange
+//   -> workspace check -> result.
+//
+// Pure: no sockets, no camera SDK. Frames come through the small FrameSource interface, which
+// the daemon adapts to a drivers/camera Camera and tests script. The cycle returns a status (a
+// ResultCode in CycleResult), it never throws for bad data.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
+
+#include "cell/register_bank.hpp"
+#include "cell/register_map.hpp"
+#include "geometry/transform.hpp"
+#include "vision/camera_model.hpp"
+#include "vision/target.hpp"
+
+namespace pickcell::cell {
+
+/// A grabbed frame as the cycle sees it.
+struct Frame {
+  enum class Status { kOk, kTimeout, kDisconnected, kError };
+  Status status = Status::kError;
+  std::string message;  ///< why, when not ok
+  cv::Mat image;        ///< CV_8UC1
+  std::chrono::steady_clock::time_point timestamp{};
+};
+
+/// Where frames come from. Non-copyable; used from the cycle thread only.
+class FrameSource {
+ public:
+  FrameSource() = default;
+  FrameSource(const FrameSource&) = delete;
+  FrameSource& operator=(const FrameSource&) = delete;
+  virtual ~FrameSource() = default;
+  /// Triggers and returns a frame exposed after the call. Never throws.
+  virtual Frame grab(std::chrono::milliseconds timeout) = 0;
+  /// Image size the camera delivers, for checking the calibration against it (0 if unknown).
+  virtual int width() const = 0;
+  virtual int height() const = 0;
+  /// Short description for status lines and logs, e.g. "sim" or "gige 192.168.10.20".
+  virtual std::string name() const { return {}; }
+};
+
+/// A work target and its grasp, selected by the PLC's `job` register.
+struct Job {
+  std::uint16_t id = 0;
+  std::string name;
+  vision::TargetSpec target;
+  /// The grasp: the flange pose in the work target's frame when gripping (mm).
+  geometry::Transform work_T_flange = geometry::Transform::Identity();
+};
+
+/// Limits a setpoint must satisfy before it is handed to the PLC.
+struct Workspace {
+  Eigen::Vector3d min_mm{-2000, -2000, -2000};  ///< box for the flange origin, base frame
+  Eigen::Vector3d max_mm{2000, 2000, 2000};
+  /// Largest angle between the flange z axis and `tool_down` (base frame), degrees.
+  double max_tilt_deg = 60;
+  Eigen::Vector3d tool_down{0, 0, -1};
+};
+
+/// What the cycle knows about the camera: from the calibration file (eye-to-hand).
+struct CellCalibration {
+  vision::CameraIntrinsics camera;
+  geometry::Transform base_T_camera = geometry::Transform::Identity();
+};
+
+/// Keys named in configuration errors (InputError::key): "jobs", "jobs[i].id", "jobs[i].target",
+/// "jobs[i].work_T_flange", "workspace.min_mm", "workspace.max_mm", "workspace.max_tilt_deg",
+/// "workspace.tool_down", "calibration.camera", "calibration.base_T_camera", "grab_timeout_ms",
+/// "max_reprojection_rms_px" (i: index in `jobs`). The daemon's YAML should use the same names.
+struct PickCycleConfig {
+  /// At least one; ids unique.
+  std::vector<Job> jobs;
+  Workspace workspace;
+  /// Absent: every locate-and-pick answers kCalibrationMissing (the service still runs).
+  std::optional<CellCalibration> calibration;
+  std::chrono::milliseconds grab_timeout{2000};
+  /// A PnP fit worse than this (RMS, pixels) is kPoorDetection.
+  double max_reprojection_rms_px = 1.0;
+  /// Where the configuration came from (InputError::file); may be empty.
+  std::string source;
+};
+
+/// Everything one cycle produced, for the register bank and the log.
+struct CycleOutcome {
+  CycleResult result;  ///< response_id/generation copied from the request
+  std::string detail;  ///< human-readable reason for a non-success code
+  geometry::Transform camera_T_work = geometry::Transform::Identity();
+  double grab_ms = 0;
+  double detect_ms = 0;
+  double pnp_ms = 0;
+  /// Set by CellController: false when the result was not written to the registers because the
+  /// PLC had started a newer request meanwhile (that one is answered kBusy).
+  bool published = false;
+};
+
+class PickCycle {
+ public:
+  /// Validates the configuration (see the keys above; unique job ids, usable targets, rigid
+  /// transforms, a non-empty workspace box, and the calibration's image size equal to the
+  /// source's when the source knows it); throws pickcell::InputError naming the key.
+  /// Without a calibration the cycle is still constructed: run() answers kCalibrationMissing.
+  PickCycle(PickCycleConfig config, FrameSource& frames);
+  PickCycle(const PickCycle&) = delete;
+  PickCycle& operator=(const PickCycle&) = delete;
+
+  /// Runs one request to completion: command and job checks, grab, detect, PnP, chain, limits.
+  /// Checks in this order, the first failing one gives the code: command (kUnknownCommand), job
+  /// (kUnknownJob), calibration (kCalibrationMissing), grab (kCameraFault), frame size equal to
+  /// the calibration's (kCalibrationMissing), detection (kTargetNotFound), PnP (kPoorDetection),
+  /// PnP RMS <= limit (kPoorDetection), workspace box (kOutsideWorkspace), tilt (kTiltLimit).
+  /// The robot pose registers are not used by locate-and-pick, so an invalid robot pose is no
+  /// error for it (kInvalidRobotPose is reserved for commands that need the pose).
+  /// Never throws; an unexpected exception becomes kInternalError.
+  CycleOutcome run(const PlcRequest& request);
+
+  /// One grab, for checking that a lost camera is back (used by CellController in fault).
+  /// Returns true for a usable frame, else false and the reason in `message` (may be null).
+  bool probeCamera(std::chrono::milliseconds timeout, std::string* message);
+
+  const PickCycleConfig& config() const { return config_; }
+  bool hasCalibration() const { return config_.calibration.has_value(); }
+  /// The source's name() (for status lines).
+  std::string cameraName() const { return frames_.name(); }
+
+ private:
+  const Job* findJob(std::uint16_t id) const;
+
+  PickCycleConfig config_;
+  FrameSource& frames_;
+  std::vector<std::vector<Eigen::Vector3d>> object_points_;  // per job, config_.jobs order
+};
+
+}  // namespace pickcell::cell

@@ -1,0 +1,303 @@
+// Test harness for the integration tests: the real pickcelld process (fork/exec, its stderr in a
+// file), a scratch directory with a configuration on a free port, and a libmodbus client that
+// plays the PLC's side of the handshake.
+#pragma once
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <modbus/modbus.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "cell/register_map.hpp"
+#include "cell/word_codec.hpp"
+#include "geometry/pose_convention.hpp"
+
+namespace pickcell::integration {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
+
+inline std::string readText(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+inline void writeText(const fs::path& p, const std::string& text) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p, std::ios::binary) << text;
+}
+
+class ScratchDir {
+ public:
+  ScratchDir() {
+    std::string pattern = (fs::temp_directory_path() / "pickcell-it-XXXXXX").string();
+    path_ = ::mkdtemp(pattern.data());
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const fs::path& path() const { return path_; }
+  fs::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  fs::path path_;
+};
+
+/// A TCP port nobody listens on right now (bound to 0, read back, closed).
+inline int freePort() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
+  socklen_t len = sizeof(addr);
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  ::close(fd);
+  return ntohs(addr.sin_port);
+}
+
+/// The shipped simulated cell (config/pickcelld.yaml and its files) copied into `dir`, listening
+/// on `port`. Returns the configuration's path.
+inline fs::path copyShippedSimCell(const fs::path& dir, int port,
+                                   const std::string& extra_edits_from = "",
+                                   const std::string& extra_edits_to = "") {
+  const fs::path source = fs::path(PICKCELL_SOURCE_DIR) / "config";
+  for (const char* name : {"sim-calibration.yaml", "work-target.yaml"}) {
+    fs::copy_file(source / name, dir / name, fs::copy_options::overwrite_existing);
+  }
+  std::string text = readText(source / "pickcelld.yaml");
+  text = std::regex_replace(text, std::regex("port: 1502"), "port: " + std::to_string(port));
+  if (!extra_edits_from.empty()) {
+    text = std::regex_replace(text, std::regex(extra_edits_from), extra_edits_to);
+  }
+  writeText(dir / "pickcelld.yaml", text);
+  return dir / "pickcelld.yaml";
+}
+
+/// pickcelld (or another program) as a child process.
+class Process {
+ public:
+  /// Starts `argv[0]` with the extra environment `env` ("NAME=value"); stdout and stderr go to
+  /// `log_file`.
+  Process(std::vector<std::string> argv, const fs::path& log_file,
+          const std::vector<std::string>& env = {})
+      : log_file_(log_file) {
+    std::vector<char*> args;
+    for (auto& a : argv) args.push_back(a.data());
+    args.push_back(nullptr);
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const int fd = ::open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+      ::dup2(fd, STDOUT_FILENO);
+      ::dup2(fd, STDERR_FILENO);
+      for (const auto& e : env) ::putenv(const_cast<char*>(e.c_str()));
+      ::execv(args[0], args.data());
+      ::_exit(127);
+    }
+  }
+  ~Process() {
+    if (pid_ > 0 && !exit_code_) {
+      ::kill(pid_, SIGKILL);
+      int status = 0;
+      ::waitpid(pid_, &status, 0);
+    }
+  }
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+
+  pid_t pid() const { return pid_; }
+  void signal(int number) const { ::kill(pid_, number); }
+  std::string log() const { return readText(log_file_); }
+
+  /// Exit code (128 + signal if killed), or nullopt if it is still running after `timeout`.
+  std::optional<int> wait(milliseconds timeout) {
+    if (exit_code_) return exit_code_;
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      int status = 0;
+      const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+      if (r == pid_) {
+        exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        return exit_code_;
+      }
+      if (Clock::now() > deadline) return std::nullopt;
+      std::this_thread::sleep_for(milliseconds(10));
+    }
+  }
+  bool running() { return !wait(milliseconds(0)).has_value(); }
+
+ private:
+  fs::path log_file_;
+  pid_t pid_ = -1;
+  std::optional<int> exit_code_;
+};
+
+inline std::vector<std::string> daemonArgs(const fs::path& config) {
+  return {PICKCELLD_BINARY, "--config", config.string()};
+}
+
+/// The PLC side, over libmodbus.
+class Plc {
+ public:
+  explicit Plc(int port) : ctx_(modbus_new_tcp("127.0.0.1", port)) {
+    modbus_set_response_timeout(ctx_, 2, 0);
+  }
+  ~Plc() {
+    modbus_close(ctx_);
+    modbus_free(ctx_);
+  }
+  Plc(const Plc&) = delete;
+  Plc& operator=(const Plc&) = delete;
+
+  bool connect() { return modbus_connect(ctx_) == 0; }
+  /// Connects, retrying until `timeout` (the service may still be starting).
+  bool connect(milliseconds timeout) {
+    const auto deadline = Clock::now() + timeout;
+    while (!connect()) {
+      if (Clock::now() > deadline) return false;
+      std::this_thread::sleep_for(milliseconds(50));
+    }
+    return true;
+  }
+
+  /// Reads registers; nullopt with `last_errno` set on failure (exception or I/O).
+  std::optional<std::vector<std::uint16_t>> read(int address, int count) {
+    std::vector<std::uint16_t> words(static_cast<std::size_t>(count));
+    if (modbus_read_registers(ctx_, address, count, words.data()) != count) {
+      last_errno = errno;
+      return std::nullopt;
+    }
+    return words;
+  }
+  std::uint16_t reg(int address) {
+    const auto w = read(address, 1);
+    return w ? (*w)[0] : 0xDEAD;
+  }
+  bool write(int address, const std::vector<std::uint16_t>& words) {
+    const int n = static_cast<int>(words.size());
+    if (modbus_write_registers(ctx_, address, n, words.data()) != n) {
+      last_errno = errno;
+      return false;
+    }
+    return true;
+  }
+  bool writeSingle(int address, std::uint16_t value) {
+    if (modbus_write_register(ctx_, address, value) != 1) {
+      last_errno = errno;
+      return false;
+    }
+    return true;
+  }
+
+  cell::CellState state() { return static_cast<cell::CellState>(reg(cell::reg::kState)); }
+
+  bool waitForState(cell::CellState wanted, milliseconds timeout) {
+    const auto deadline = Clock::now() + timeout;
+    while (state() != wanted) {
+      if (Clock::now() > deadline) return false;
+      std::this_thread::sleep_for(milliseconds(5));
+    }
+    return true;
+  }
+
+  /// Writes command, job, a robot pose and a new request_id in one FC16; returns the id.
+  std::uint16_t sendRequest(std::uint16_t command, std::uint16_t job) {
+    const std::uint16_t id = static_cast<std::uint16_t>(reg(cell::reg::kRequestId) + 1);
+    std::vector<std::uint16_t> words = {command, job};
+    const std::vector<double> home = {400, 0, 500, 180, 0, 0};
+    for (double v : home) {
+      const cell::Words w = cell::encodeFloat32(static_cast<float>(v), cell::WordOrder::kAbcd);
+      words.insert(words.end(), w.begin(), w.end());
+    }
+    words.push_back(id);
+    if (!write(cell::reg::kCommand, words)) return 0;
+    return id;
+  }
+
+  struct Result {
+    std::uint16_t response_id = 0;
+    cell::ResultCode code = cell::ResultCode::kPending;
+    std::uint16_t command = 0;
+    std::uint16_t job = 0;
+    std::vector<double> setpoint;  ///< xyz_mm_rpy_deg (float32 ABCD, the test configs' format)
+    std::uint16_t cycle_time_ms = 0;
+    double rms_px = 0;
+  };
+
+  /// Polls the result block until response_id == `id`.
+  std::optional<Result> waitForResult(std::uint16_t id, milliseconds timeout) {
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      const auto block =
+          read(cell::reg::kResultBase, cell::reg::kResultEnd - cell::reg::kResultBase);
+      if (block && (*block)[0] == id) return decode(*block);
+      if (Clock::now() > deadline) return std::nullopt;
+      std::this_thread::sleep_for(milliseconds(2));
+    }
+  }
+
+  static Result decode(const std::vector<std::uint16_t>& b) {
+    Result r;
+    r.response_id = b[0];
+    r.code = static_cast<cell::ResultCode>(b[1]);
+    r.command = b[2];
+    r.job = b[3];
+    for (int i = 0; i < 6; ++i) {
+      const std::size_t at = static_cast<std::size_t>(4 + 2 * i);
+      r.setpoint.push_back(cell::decodeFloat32({b[at], b[at + 1]}, cell::WordOrder::kAbcd));
+    }
+    r.cycle_time_ms = b[16];
+    r.rms_px = cell::decodeFloat32({b[17], b[18]}, cell::WordOrder::kAbcd);
+    return r;
+  }
+
+  int last_errno = 0;
+
+ private:
+  modbus_t* ctx_;
+};
+
+/// Distance of a setpoint (xyz_mm_rpy_deg values) to the nearest truth: {mm, deg, index}.
+struct Match {
+  double mm = 1e9;
+  double deg = 1e9;
+  std::size_t index = 0;
+};
+inline Match nearestTruth(const std::vector<double>& setpoint,
+                          const std::vector<geometry::Transform>& truth) {
+  const geometry::Transform pose =
+      geometry::fromValues(geometry::PoseConvention::kXyzMmRpyDeg, setpoint);
+  Match best;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const double mm = geometry::translationDistance(truth[i], pose);
+    if (mm < best.mm) best = {mm, geometry::rotationAngleDeg(truth[i], pose), i};
+  }
+  return best;
+}
+
+}  // namespace pickcell::integration
