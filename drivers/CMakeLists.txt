@@ -7,4 +7,8 @@ target_include_directories(pickcell_modbus PUBLIC ${PROJECT_SOURCE_DIR}/drivers
 target_link_libraries(pickcell_modbus PUBLIC pickcell_cell Threads::Threads
   PRIVATE PkgConfig::MODBUS pickcell_warnings)
 add_subdirectory(camera)
-include(${CMAKE_CURRENT_SOURCE_DIR}/modbus/sim_plc.cmake OPTIONAL)
+
+# pickcell-sim-plc: a simulated PLC (a Modbus client) for the simulated cell and commissioning.
+add_executable(pickcell-sim-plc modbus/sim_plc_main.cpp)
+target_link_libraries(pickcell-sim-plc PRIVATE pickcell_app PkgConfig::MODBUS pickcell_warnings)
+install(TARGETS pickcell-sim-plc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

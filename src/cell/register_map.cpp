@@ -139,13 +139,16 @@ std::string_view resultCodeDescription(ResultCode code) {
     case ResultCode::kTiltLimit:
       return "The computed setpoint tilts the tool beyond the configured limit.";
     case ResultCode::kInvalidRobotPose:
-      return "The robot_* registers do not form a valid pose (not finite, bad rotation).";
+      return "The robot_* registers do not form a valid pose (not finite, bad rotation). Reserved "
+             "for commands that use the robot pose.";
     case ResultCode::kPoorDetection:
       return "The target was found but its fit residual exceeds the configured limit.";
     case ResultCode::kNotReady:
-      return "The cell is booting or in fault; see state and fault_code.";
+      return "The cell is booting or in fault; see state and fault_code. Reserved: this version "
+             "answers with the fault's own code.";
     case ResultCode::kTimeout:
-      return "The cycle exceeded its time budget.";
+      return "The cycle exceeded its time budget. Reserved: a hung cycle stops the heartbeat "
+             "instead.";
     case ResultCode::kInternalError:
       return "Unexpected failure inside pickcelld; see the daemon log.";
     case ResultCode::kPending:

@@ -64,7 +64,9 @@ std::optional<PoseConvention> parsePoseConvention(std::string_view name) {
   return std::nullopt;
 }
 
-std::span<const PoseConvention> allPoseConventions() { return kConventions; }
+std::span<const PoseConvention> allPoseConventions() {
+  return kConventions;
+}
 
 std::vector<std::string> columnNames(PoseConvention c) {
   switch (c) {
@@ -79,7 +81,8 @@ std::vector<std::string> columnNames(PoseConvention c) {
     case PoseConvention::kMatrix: {
       std::vector<std::string> names;
       for (int r = 0; r < 4; ++r) {
-        for (int col = 0; col < 4; ++col) names.push_back("m" + std::to_string(r) + std::to_string(col));
+        for (int col = 0; col < 4; ++col)
+          names.push_back("m" + std::to_string(r) + std::to_string(col));
       }
       return names;
     }

@@ -7,9 +7,15 @@
 
 namespace pickcell::geometry {
 
-Matrix3 rotX(double a) { return Eigen::AngleAxisd(a, Vector3::UnitX()).toRotationMatrix(); }
-Matrix3 rotY(double a) { return Eigen::AngleAxisd(a, Vector3::UnitY()).toRotationMatrix(); }
-Matrix3 rotZ(double a) { return Eigen::AngleAxisd(a, Vector3::UnitZ()).toRotationMatrix(); }
+Matrix3 rotX(double a) {
+  return Eigen::AngleAxisd(a, Vector3::UnitX()).toRotationMatrix();
+}
+Matrix3 rotY(double a) {
+  return Eigen::AngleAxisd(a, Vector3::UnitY()).toRotationMatrix();
+}
+Matrix3 rotZ(double a) {
+  return Eigen::AngleAxisd(a, Vector3::UnitZ()).toRotationMatrix();
+}
 
 Transform makeTransform(const Matrix3& rotation, const Vector3& translation_mm) {
   Transform t = Transform::Identity();

@@ -37,7 +37,11 @@ double rotationAngleDeg(const Transform& a, const Transform& b);
 double translationDistance(const Transform& a, const Transform& b);
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double degToRad(double deg) { return deg * kPi / 180.0; }
-constexpr double radToDeg(double rad) { return rad * 180.0 / kPi; }
+constexpr double degToRad(double deg) {
+  return deg * kPi / 180.0;
+}
+constexpr double radToDeg(double rad) {
+  return rad * 180.0 / kPi;
+}
 
 }  // namespace pickcell::geometry

@@ -5,7 +5,8 @@
 namespace pickcell::vision {
 
 std::array<double, 9> CameraIntrinsics::parameters() const {
-  return {fx, fy, cx, cy, distortion[0], distortion[1], distortion[2], distortion[3], distortion[4]};
+  return {fx,           fy, cx, cy, distortion[0], distortion[1], distortion[2], distortion[3],
+          distortion[4]};
 }
 
 CameraIntrinsics CameraIntrinsics::fromParameters(const std::array<double, 9>& p, int width,

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -216,8 +215,8 @@ bool findGrid(const std::vector<cv::KeyPoint>& keypoints, const TargetSpec& targ
 
 // The number of 2x pyrDown levels above the full image searched first. The blob detector's cost
 // goes with the pixel count (~130 ms at 1920 x 1200), so such an image is searched at 480 x 300
-// first; circles too small there (under ~13 px at full resolution, as minArea holds at every
-// level) are found on the finer levels.
+// first; circles too small there (minArea holds at every level: about 2-3 px across, i.e. ~8-10
+// px at full resolution) are found on the finer levels.
 int coarsestLevel(const cv::Mat& gray, const DetectorOptions& options) {
   constexpr int kMinLevelSide = 240;  // px: the smallest image side searched
   constexpr int kMaxLevels = 3;
@@ -276,7 +275,6 @@ Detection detectCircles(const cv::Mat& gray, const TargetSpec& target,
             }
           }
           diameters.push_back(best < 2.0 ? scale * size : 0.0);
-          if (std::getenv("B2DBG") && best > 1e-3) std::fprintf(stderr, "centre %.2f %.2f off candidate by %.3f\n", c.x, c.y, best);
         }
         // A labelling that is no image of the layout is dropped before the costly refinement.
         const detail::GridLabelling check =
@@ -298,7 +296,11 @@ Detection detectCircles(const cv::Mat& gray, const TargetSpec& target,
         order_failure = result.failure;
         return false;
       };
-      if (findGrid(keypoints, target, accept)) return fromGrid(result);
+      if (findGrid(keypoints, target, accept)) {
+        Detection d = fromGrid(result);
+        d.search_level = level;
+        return d;
+      }
       if (full_resolution_only) break;
     }
   }

@@ -39,6 +39,9 @@ struct Detection {
   std::string failure;
   std::vector<Eigen::Vector2d> image_points;  ///< pixels
   std::vector<int> object_indices;            ///< index into objectPoints(target), per image point
+  /// Circle grids: the pyramid level the grid was found on (0: the image itself; n: downscaled
+  /// 2^n times). The points are refined on the full image whatever the level.
+  int search_level = 0;
 };
 
 /// How circle centres are refined after cv::findCirclesGrid's coarse blob centres.
@@ -57,7 +60,7 @@ struct DetectorOptions {
   /// Circle grids: how many 2x-downscaled (pyrDown) copies of the image are searched for the
   /// grid before the image itself, coarsest first; centres are always refined on the full image.
   /// -1: automatic (as many as keep the smaller image side >= 240 px, at most 3; 2 for
-  /// 1920 x 1200). 0: search the full image only. Circles too small on a level (under ~3 px
+  /// 1920 x 1200). 0: search the full image only. Circles too small on a level (under ~2-3 px
   /// across there) are found on the finer ones, at extra cost.
   int pyramid_levels = -1;
 };

@@ -68,8 +68,10 @@ cv::Rect windowBox(const Patch& patch, const BlobShape& s, const Vector2d& c, do
   const double hy = std::hypot(ea * s.axes(1, 0), eb * s.axes(1, 1)) + 1.0;
   const int x0 = std::max(0, static_cast<int>(std::floor(c.x() - hx)) - patch.rect.x);
   const int y0 = std::max(0, static_cast<int>(std::floor(c.y() - hy)) - patch.rect.y);
-  const int x1 = std::min(patch.pixels.cols, static_cast<int>(std::ceil(c.x() + hx)) + 1 - patch.rect.x);
-  const int y1 = std::min(patch.pixels.rows, static_cast<int>(std::ceil(c.y() + hy)) + 1 - patch.rect.y);
+  const int x1 =
+      std::min(patch.pixels.cols, static_cast<int>(std::ceil(c.x() + hx)) + 1 - patch.rect.x);
+  const int y1 =
+      std::min(patch.pixels.rows, static_cast<int>(std::ceil(c.y() + hy)) + 1 - patch.rect.y);
   return {x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
 }
 
@@ -79,35 +81,36 @@ bool measureShape(const Patch& patch, const Vector2d& c, bool dark, BlobShape* s
   cv::Mat binary;
   cv::threshold(patch.pixels, binary, 0, 255,
                 (dark ? cv::THRESH_BINARY_INV : cv::THRESH_BINARY) | cv::THRESH_OTSU);
-  cv::Mat labels;
-  cv::connectedComponents(binary, labels, 8, CV_32S);
   const int cx = static_cast<int>(std::lround(c.x())) - patch.rect.x;
   const int cy = static_cast<int>(std::lround(c.y())) - patch.rect.y;
-  if (cx < 0 || cy < 0 || cx >= labels.cols || cy >= labels.rows) return false;
+  if (cx < 0 || cy < 0 || cx >= binary.cols || cy >= binary.rows) return false;
   // The blob's own component: the one under the coarse centre, else the nearest one.
-  int own = labels.at<int>(cy, cx);
-  if (own == 0) {
+  cv::Point seed(cx, cy);
+  if (binary.at<std::uint8_t>(cy, cx) == 0) {
     double best = std::numeric_limits<double>::infinity();
-    for (int y = 0; y < labels.rows; ++y) {
-      for (int x = 0; x < labels.cols; ++x) {
-        const int l = labels.at<int>(y, x);
+    for (int y = 0; y < binary.rows; ++y) {
+      for (int x = 0; x < binary.cols; ++x) {
         const double d = std::hypot(x - cx, y - cy);
-        if (l != 0 && d < best) {
+        if (binary.at<std::uint8_t>(y, x) != 0 && d < best) {
           best = d;
-          own = l;
+          seed = cv::Point(x, y);
         }
       }
     }
-    if (own == 0 || best > 3.0) return false;
+    if (best > 3.0) return false;
   }
+  // A flood fill marks the component (8-connected, as the other blobs): on a patch it is several
+  // times cheaper than labelling all components, which also wakes OpenCV's worker threads.
+  constexpr std::uint8_t kOwn = 128;
+  cv::floodFill(binary, seed, cv::Scalar(kOwn), nullptr, cv::Scalar(), cv::Scalar(), 8);
   double m0 = 0;
   Vector2d m1 = Vector2d::Zero();
   Eigen::Matrix2d m2 = Eigen::Matrix2d::Zero();
-  *other_blobs = cv::Mat::zeros(labels.size(), CV_8U);
-  for (int y = 0; y < labels.rows; ++y) {
-    for (int x = 0; x < labels.cols; ++x) {
-      const int l = labels.at<int>(y, x);
-      if (l == own) {
+  *other_blobs = cv::Mat::zeros(binary.size(), CV_8U);
+  for (int y = 0; y < binary.rows; ++y) {
+    for (int x = 0; x < binary.cols; ++x) {
+      const std::uint8_t l = binary.at<std::uint8_t>(y, x);
+      if (l == kOwn) {
         const Vector2d p(x + patch.rect.x, y + patch.rect.y);
         m0 += 1;
         m1 += p;

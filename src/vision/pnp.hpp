@@ -21,7 +21,8 @@ struct PnpResult {
 
 /// Initial pose by ViSP's vpPose (or OpenCV's solvePnP where it is better), refined by
 /// non-linear least squares on the reprojection error through the full distortion model.
-PnpResult estimatePose(const CameraIntrinsics& camera, const std::vector<Eigen::Vector3d>& object_points,
+PnpResult estimatePose(const CameraIntrinsics& camera,
+                       const std::vector<Eigen::Vector3d>& object_points,
                        const Detection& detection);
 
 }  // namespace pickcell::vision

@@ -38,9 +38,9 @@ struct TargetSpec {
   int rows = 0;  ///< circles or inner corners along the board's y axis
   int cols = 0;  ///< circles or inner corners along the board's x axis
   double spacing_mm = 0;
-  double diameter_mm = 0;         ///< circles only
-  std::string family = "36h11";   ///< apriltag only: tag family (ViSP names, e.g. 36h11)
-  std::vector<AprilTagSpec> tags; ///< apriltag only
+  double diameter_mm = 0;          ///< circles only
+  std::string family = "36h11";    ///< apriltag only: tag family (ViSP names, e.g. 36h11)
+  std::vector<AprilTagSpec> tags;  ///< apriltag only
 
   /// Number of feature points (circles, inner corners, or 4 corners per tag).
   int pointCount() const;

@@ -48,7 +48,8 @@ int parsePositive(const char* flag, const char* text) {
   char* end = nullptr;
   const long value = std::strtol(text, &end, 10);
   if (end == text || *end != '\0' || value <= 0 || value > 100000) {
-    std::fprintf(stderr, "pickcell-bench-calibration: error: %s expects a positive integer, got '%s'\n",
+    std::fprintf(stderr,
+                 "pickcell-bench-calibration: error: %s expects a positive integer, got '%s'\n",
                  flag, text);
     std::exit(2);
   }
@@ -76,7 +77,8 @@ Args parseArgs(int argc, char** argv) {
     } else if (flag == "--height") {
       args.height = parsePositive("--height", value);
     } else {
-      std::fprintf(stderr, "pickcell-bench-calibration: error: unknown option '%s'\n", flag.c_str());
+      std::fprintf(stderr, "pickcell-bench-calibration: error: unknown option '%s'\n",
+                   flag.c_str());
       std::exit(2);
     }
   }
@@ -119,7 +121,7 @@ struct Row {
   double rms_position_mm = 0;
   double solve_seconds = 0;
   double cpu_seconds = -1;  ///< -1: not measured
-  int outliers = -1;  ///< -1: the method has no outlier detection
+  int outliers = -1;        ///< -1: the method has no outlier detection
   bool ok = true;
 };
 
@@ -160,13 +162,15 @@ SeedOutcome runSeed(const Args& args, std::uint64_t seed, double* images_per_sec
   config.seed = seed;
   config.calibration_samples = args.samples;
   config.validation_samples = args.validation;
-  if (args.width != 1920 || args.height != 1200) synth::setImageSize(config, args.width, args.height);
+  if (args.width != 1920 || args.height != 1200)
+    synth::setImageSize(config, args.width, args.height);
   const synth::SyntheticCell cell = synth::generateCell(config);
   const synth::CellRenderer renderer(cell);
   const std::vector<Eigen::Vector3d> object_points = vision::objectPoints(config.target);
 
   double detect_seconds = 0;
-  const auto detections = renderAndDetect(renderer, cell.calibration, config.target, &detect_seconds);
+  const auto detections =
+      renderAndDetect(renderer, cell.calibration, config.target, &detect_seconds);
   double validation_seconds = 0;
   const auto validation =
       renderAndDetect(renderer, cell.validation, config.target, &validation_seconds);
@@ -227,7 +231,8 @@ SeedOutcome runSeed(const Args& args, std::uint64_t seed, double* images_per_sec
     std::vector<cv::Point2f> p;
     for (std::size_t k = 0; k < s.image_points.size(); ++k) {
       const Eigen::Vector3d& q = object_points[static_cast<std::size_t>(s.object_indices[k])];
-      o.emplace_back(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()));
+      o.emplace_back(static_cast<float>(q.x()), static_cast<float>(q.y()),
+                     static_cast<float>(q.z()));
       p.emplace_back(static_cast<float>(s.image_points[k].x()),
                      static_cast<float>(s.image_points[k].y()));
     }
@@ -239,15 +244,17 @@ SeedOutcome runSeed(const Args& args, std::uint64_t seed, double* images_per_sec
   std::vector<cv::Mat> rvecs;
   std::vector<cv::Mat> tvecs;
   const auto cv_start = Clock::now();
-  cv::calibrateCamera(cv_object, cv_image, cv::Size(config.true_camera.width, config.true_camera.height),
-                      k, dist, rvecs, tvecs);
+  cv::calibrateCamera(cv_object, cv_image,
+                      cv::Size(config.true_camera.width, config.true_camera.height), k, dist, rvecs,
+                      tvecs);
   const double calibrate_camera_seconds = secondsSince(cv_start);
   vision::CameraIntrinsics cv_camera = config.nominal_camera;
   cv_camera.fx = k.at<double>(0, 0);
   cv_camera.fy = k.at<double>(1, 1);
   cv_camera.cx = k.at<double>(0, 2);
   cv_camera.cy = k.at<double>(1, 2);
-  for (int d = 0; d < 5; ++d) cv_camera.distortion[static_cast<std::size_t>(d)] = dist.at<double>(0, d);
+  for (int d = 0; d < 5; ++d)
+    cv_camera.distortion[static_cast<std::size_t>(d)] = dist.at<double>(0, d);
   std::vector<geometry::Transform> base_T_flange;
   std::vector<geometry::Transform> camera_T_target;
   for (std::size_t i = 0; i < samples.size(); ++i) {
@@ -300,9 +307,8 @@ SeedOutcome runSeed(const Args& args, std::uint64_t seed, double* images_per_sec
 
 void printTable(std::uint64_t seed, const SeedOutcome& outcome) {
   std::printf("\nseed %llu\n", static_cast<unsigned long long>(seed));
-  std::printf("| %-40s | %9s | %9s | %10s | %10s | %10s | %8s | %8s | %8s |\n", "method",
-              "cam mm", "cam deg", "max pos mm", "max rot deg", "rms pos mm", "solve s",
-              "cpu s", "outliers");
+  std::printf("| %-40s | %9s | %9s | %10s | %10s | %10s | %8s | %8s | %8s |\n", "method", "cam mm",
+              "cam deg", "max pos mm", "max rot deg", "rms pos mm", "solve s", "cpu s", "outliers");
   std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(42, '-').c_str(),
               std::string(11, '-').c_str(), std::string(11, '-').c_str(),
               std::string(12, '-').c_str(), std::string(12, '-').c_str(),
@@ -313,9 +319,8 @@ void printTable(std::uint64_t seed, const SeedOutcome& outcome) {
     char cpu[32] = "-";
     if (r.cpu_seconds >= 0) std::snprintf(cpu, sizeof cpu, "%.3f", r.cpu_seconds);
     std::printf("| %-40s | %9.4f | %9.5f | %10.4f | %10.5f | %10.4f | %8.3f | %8s | %8s |%s\n",
-                r.method.c_str(), r.camera_mm, r.camera_deg, r.max_position_mm,
-                r.max_rotation_deg, r.rms_position_mm, r.solve_seconds, cpu, outliers.c_str(),
-                r.ok ? "" : " (failed)");
+                r.method.c_str(), r.camera_mm, r.camera_deg, r.max_position_mm, r.max_rotation_deg,
+                r.rms_position_mm, r.solve_seconds, cpu, outliers.c_str(), r.ok ? "" : " (failed)");
   }
   std::printf("solve s: wall-clock; cpu s: CPU time of the process during calibrate()\n");
   std::printf("targets: %s\n", outcome.pass ? "all met" : "NOT MET");
@@ -330,8 +335,9 @@ int main(int argc, char** argv) {
   const Args args = parseArgs(argc, argv);
   std::printf("pickcell calibration benchmark: %d samples + %d validation, %dx%d, %d seed(s)\n",
               args.samples, args.validation, args.width, args.height, args.seeds);
-  std::printf("cam mm / cam deg: error of base_T_camera against the truth; max/rms pos, max rot: "
-              "verify on the validation set (recorded poses exact)\n");
+  std::printf(
+      "cam mm / cam deg: error of base_T_camera against the truth; max/rms pos, max rot: "
+      "verify on the validation set (recorded poses exact)\n");
   bool all = true;
   for (int s = 1; s <= args.seeds; ++s) {
     double images_per_second = 0;

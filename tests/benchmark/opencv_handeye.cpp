@@ -90,11 +90,10 @@ OpenCvHandEye calibrateWithOpenCv(OpenCvMethod method,
     std::vector<cv::Mat> r_robot, t_robot;
     split(base_T_flange, r_robot, t_robot);
     cv::Mat r_world, t_world;
-    cv::calibrateRobotWorldHandEye(r_target, t_target, r_robot, t_robot, r_world, t_world, r_out,
-                                   t_out,
-                                   method == OpenCvMethod::kShah
-                                       ? cv::CALIB_ROBOT_WORLD_HAND_EYE_SHAH
-                                       : cv::CALIB_ROBOT_WORLD_HAND_EYE_LI);
+    cv::calibrateRobotWorldHandEye(
+        r_target, t_target, r_robot, t_robot, r_world, t_world, r_out, t_out,
+        method == OpenCvMethod::kShah ? cv::CALIB_ROBOT_WORLD_HAND_EYE_SHAH
+                                      : cv::CALIB_ROBOT_WORLD_HAND_EYE_LI);
     out.base_T_camera = fromCv(r_out, t_out).inverse();
     out.flange_T_target = fromCv(r_world, t_world).inverse();
     return out;

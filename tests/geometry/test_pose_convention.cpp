@@ -16,8 +16,9 @@ Transform randomTransform(std::mt19937_64& rng) {
 }
 
 void expectNear(const Transform& a, const Transform& b, double tol = 1e-9) {
-  EXPECT_LT((a.matrix() - b.matrix()).cwiseAbs().maxCoeff(), tol)
-      << "a=\n" << a.matrix() << "\nb=\n" << b.matrix();
+  EXPECT_LT((a.matrix() - b.matrix()).cwiseAbs().maxCoeff(), tol) << "a=\n"
+                                                                  << a.matrix() << "\nb=\n"
+                                                                  << b.matrix();
 }
 
 TEST(PoseConvention, EveryConventionRoundTripsRandomPoses) {

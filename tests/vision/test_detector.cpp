@@ -224,28 +224,29 @@ double largestDifference(const Detection& a, const Detection& b) {
   }
   double worst = 0;
   for (std::size_t k = 0; k < b.image_points.size(); ++k) {
-    worst = std::max(worst, (by_index[static_cast<std::size_t>(b.object_indices[k])] -
-                             b.image_points[k]).norm());
+    worst = std::max(
+        worst,
+        (by_index[static_cast<std::size_t>(b.object_indices[k])] - b.image_points[k]).norm());
   }
   return worst;
 }
 
 TEST(Detector, PyramidSearchGivesTheFullResolutionCentres) {
   // Frames of the default synthetic cell (1920 x 1200, 29 px circles). Samples 38, 49, 127 and
-  // 161 are steep views where the full-resolution blob detector finds 66-76 candidates for 63
-  // circles and the grid search used to fail; the coarse levels see clean blobs.
+  // 161 are steep views where the full-resolution blob detector reports some circles twice
+  // (66-76 candidates for 63), which made the grid search fail before duplicates were dropped.
   const synth::SyntheticCell cell = synth::generateCell(synth::SceneConfig{});
   const synth::CellRenderer renderer(cell);
   const TargetSpec& t = cell.config.target;
   DetectorOptions full_only;
   full_only.pyramid_levels = 0;
-  int compared = 0;
   for (const int i : {0, 38, 49, 77, 127, 161}) {
     const synth::SyntheticSample& sample = cell.calibration[static_cast<std::size_t>(i)];
     const cv::Mat image = renderer.render(sample);
     const Detection d = detectTarget(image, t);
     ASSERT_TRUE(d.found) << "sample " << i << ": " << d.failure;
     ASSERT_EQ(d.image_points.size(), static_cast<std::size_t>(t.pointCount()));
+    EXPECT_EQ(d.search_level, 2) << "sample " << i << ": found on 480 x 300";
     // The order: every point near the projection of its own circle's centre (the disk centroid
     // differs from it by a few hundredths of a pixel; neighbours are ~40 px apart).
     ErrorStats e;
@@ -258,20 +259,15 @@ TEST(Detector, PyramidSearchGivesTheFullResolutionCentres) {
           << "sample " << i << " point " << k;
     }
     const Detection full = detectTarget(image, t, full_only);
-    if (!full.found) {
-      std::printf("[ report ] sample %d: full-resolution search alone: %s\n", i,
-                  full.failure.c_str());
-      continue;
-    }
-    ++compared;
+    ASSERT_TRUE(full.found) << "sample " << i << ", full resolution only: " << full.failure;
+    EXPECT_EQ(full.search_level, 0);
     // Refined on the same full-resolution pixels: the same centres.
     EXPECT_LT(largestDifference(d, full), 0.005) << "sample " << i;
   }
-  EXPECT_GE(compared, 2);
 }
 
 TEST(Detector, SmallCirclesOnAFullHdImageAreFoundOnFinerLevels) {
-  // 12 mm circles at 3 m and 4.5 m with fx 2400: ~9.6 and ~6.4 px across, under 3 px on the
+  // 12 mm circles at 3 m and 4.5 m with fx 2400: ~9.6 and ~6.4 px across, 2.4 and 1.6 px on the
   // coarsest level searched first.
   const CameraIntrinsics camera = fullHdCamera();
   const PixelRayGrid rays(camera);
@@ -286,8 +282,13 @@ TEST(Detector, SmallCirclesOnAFullHdImageAreFoundOnFinerLevels) {
     ASSERT_TRUE(d.found) << distance << " mm: " << d.failure;
     ErrorStats e;
     accumulateCentroidErrors(d, camera, t, pose, &e);
-    std::printf("[ report ] %.0f px circles on 1920x1200: rms %.4f max %.4f px\n",
-                12.0 * camera.fx / distance, e.finalRms(), e.max);
+    std::printf(
+        "[ report ] %.0f px circles on 1920x1200: found on level %d, rms %.4f max %.4f px\n",
+        12.0 * camera.fx / distance, d.search_level, e.finalRms(), e.max);
+    // 6 px circles are 1.6 px across on the coarsest level (480 x 300): too small there.
+    if (distance > 4000) {
+      EXPECT_LT(d.search_level, 2);
+    }
     EXPECT_LT(e.finalRms(), 0.05) << distance;
     EXPECT_LT(e.max, 0.15) << distance;
     const Detection full = detectTarget(image, t, full_only);
