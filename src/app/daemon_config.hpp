@@ -59,7 +59,7 @@ struct CycleSettings {
 
 struct DaemonConfig {
   std::filesystem::path file;   ///< the configuration file read (absolute)
-  camera::CameraConfig camera;  ///< `camera:` (required), see drivers/camera/README.md
+  camera::CameraConfig camera;  ///< `camera:` (required), see README.md, "Cameras"
   /// `calibration:` path of the file `pickcell calibrate` writes, relative to the configuration
   /// file's directory. Absent: no calibration, every pick answers calibration_missing.
   std::optional<std::filesystem::path> calibration_file;
