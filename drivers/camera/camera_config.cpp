@@ -22,20 +22,8 @@ std::filesystem::path resolve(const std::filesystem::path& base, const std::stri
   return p.is_absolute() || base.empty() ? p : base / p;
 }
 
-geometry::Transform poseFromMap(const MapReader& map) {
-  map.allowOnly({"x", "y", "z", "roll", "pitch", "yaw"});
-  geometry::XyzRpy pose;
-  pose.x_mm = map.number("x");
-  pose.y_mm = map.number("y");
-  pose.z_mm = map.number("z");
-  pose.roll_deg = map.optionalNumber("roll").value_or(0);
-  pose.pitch_deg = map.optionalNumber("pitch").value_or(0);
-  pose.yaw_deg = map.optionalNumber("yaw").value_or(0);
-  return geometry::fromXyzMmRpyDeg(pose);
-}
-
 geometry::Transform parsePose(const MapReader& parent, std::string_view key) {
-  return poseFromMap(parent.map(key));
+  return vision::yaml_read::readTransform(parent.map(key));
 }
 
 std::vector<geometry::Transform> parsePoseList(const MapReader& parent, std::string_view key) {
@@ -45,7 +33,7 @@ std::vector<geometry::Transform> parsePoseList(const MapReader& parent, std::str
   }
   std::vector<geometry::Transform> poses;
   for (std::size_t i = 0; i < list.size(); ++i) {
-    poses.push_back(poseFromMap(
+    poses.push_back(vision::yaml_read::readTransform(
         MapReader(list[i], parent.file(), parent.path(key) + "[" + std::to_string(i) + "]")));
   }
   return poses;

@@ -36,25 +36,7 @@ int intIn(const MapReader& map, std::string_view key, int fallback, int lo, int 
 
 // A transform: {x, y, z, roll, pitch, yaw} or {matrix: [16]}; never both.
 geometry::Transform parseTransform(const MapReader& parent, std::string_view key) {
-  const MapReader map = parent.map(key);
-  if (map.has("matrix")) {
-    map.allowOnly({"matrix"});
-    const std::vector<double> m = map.numbers("matrix", 16);
-    try {
-      return geometry::fromValues(geometry::PoseConvention::kMatrix, m);
-    } catch (const std::invalid_argument& e) {
-      map.fail("matrix", std::string("is not a rigid transform: ") + e.what());
-    }
-  }
-  map.allowOnly({"x", "y", "z", "roll", "pitch", "yaw"});
-  geometry::XyzRpy p;
-  p.x_mm = map.number("x");
-  p.y_mm = map.number("y");
-  p.z_mm = map.number("z");
-  p.roll_deg = map.optionalNumber("roll").value_or(0);
-  p.pitch_deg = map.optionalNumber("pitch").value_or(0);
-  p.yaw_deg = map.optionalNumber("yaw").value_or(0);
-  return geometry::fromXyzMmRpyDeg(p);
+  return vision::yaml_read::readTransform(parent.map(key));
 }
 
 Eigen::Vector3d vector3(const MapReader& map, std::string_view key) {

@@ -2,13 +2,11 @@
 #include <sstream>
 
 #include <visp3/core/vpCameraParameters.h>
-#include <visp3/core/vpImage.h>
-#include <visp3/core/vpImageConvert.h>
 #include <visp3/core/vpXmlParserCamera.h>
-#include <visp3/detection/vpDetectorAprilTag.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include "app/visp_io.hpp"
+#include "vision/detector.hpp"
 
 namespace pickcell::app {
 
@@ -46,17 +44,6 @@ std::optional<vision::CameraIntrinsics> readVispCameraXml(const std::string& pat
 std::optional<std::map<int, int>> countAprilTagIds(const std::vector<std::string>& images,
                                                    const std::string& family,
                                                    std::string* unreadable) {
-  const std::map<std::string, vpDetectorAprilTag::vpAprilTagFamily> families = {
-      {"36h11", vpDetectorAprilTag::TAG_36h11},
-      {"25h9", vpDetectorAprilTag::TAG_25h9},
-      {"16h5", vpDetectorAprilTag::TAG_16h5},
-      {"circle21h7", vpDetectorAprilTag::TAG_CIRCLE21h7},
-      {"circle49h12", vpDetectorAprilTag::TAG_CIRCLE49h12},
-      {"custom48h12", vpDetectorAprilTag::TAG_CUSTOM48h12},
-      {"standard41h12", vpDetectorAprilTag::TAG_STANDARD41h12},
-      {"standard52h13", vpDetectorAprilTag::TAG_STANDARD52h13}};
-  const auto f = families.find(family);
-  if (f == families.end()) return std::nullopt;
   std::map<int, int> votes;
   for (const auto& path : images) {
     const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
@@ -64,11 +51,9 @@ std::optional<std::map<int, int>> countAprilTagIds(const std::vector<std::string
       if (unreadable != nullptr) *unreadable = path;
       return votes;
     }
-    vpImage<unsigned char> image;
-    vpImageConvert::convert(gray, image);
-    vpDetectorAprilTag detector(f->second);
-    detector.detect(image);
-    for (int id : detector.getTagsId()) ++votes[id];
+    const auto ids = vision::detectAprilTagIds(gray, family);
+    if (!ids) return std::nullopt;
+    for (int id : *ids) ++votes[id];
   }
   return votes;
 }

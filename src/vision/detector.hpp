@@ -23,6 +23,7 @@
 // A final check fits a homography to the ordered points; a labelling it does not fit is rejected.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -72,5 +73,10 @@ struct DetectorOptions {
 Detection detectTarget(const cv::Mat& gray, const TargetSpec& target);
 Detection detectTarget(const cv::Mat& gray, const TargetSpec& target,
                        const DetectorOptions& options);
+
+/// The ids of every AprilTag of `family` (ViSP's names, e.g. "36h11") found in an 8-bit
+/// greyscale image, once per sighting; nullopt for a family ViSP does not know. For finding out
+/// which tag a board carries.
+std::optional<std::vector<int>> detectAprilTagIds(const cv::Mat& gray, const std::string& family);
 
 }  // namespace pickcell::vision

@@ -41,6 +41,10 @@ std::string joinIds(const std::vector<int>& ids) {
 
 }  // namespace
 
+std::optional<vpDetectorAprilTag::vpAprilTagFamily> aprilTagFamily(const std::string& name) {
+  return familyFromName(name);
+}
+
 Detection detectAprilTags(const cv::Mat& gray, const TargetSpec& target) {
   Detection out;
   const auto family = familyFromName(target.family);
@@ -97,3 +101,17 @@ Detection detectAprilTags(const cv::Mat& gray, const TargetSpec& target) {
 }
 
 }  // namespace pickcell::vision::detail
+
+namespace pickcell::vision {
+
+std::optional<std::vector<int>> detectAprilTagIds(const cv::Mat& gray, const std::string& family) {
+  const auto f = detail::aprilTagFamily(family);
+  if (!f) return std::nullopt;
+  vpImage<unsigned char> image;
+  vpImageConvert::convert(gray, image);
+  vpDetectorAprilTag detector(*f);
+  detector.detect(image);
+  return detector.getTagsId();
+}
+
+}  // namespace pickcell::vision

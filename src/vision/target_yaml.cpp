@@ -59,18 +59,7 @@ geometry::Transform readTagPlacement(const MapReader& tag) {
              "give exactly one of 'pose' ({x, y, z, roll, pitch, yaw}, mm/deg) or 'matrix' "
              "(16 numbers, row-major, mm) to place the tag on the board");
   }
-  if (tag.has("pose")) {
-    const MapReader pose = tag.map("pose");
-    pose.allowOnly({"x", "y", "z", "roll", "pitch", "yaw"});
-    geometry::XyzRpy p;
-    p.x_mm = pose.number("x");
-    p.y_mm = pose.number("y");
-    p.z_mm = pose.number("z");
-    p.roll_deg = pose.number("roll");
-    p.pitch_deg = pose.number("pitch");
-    p.yaw_deg = pose.number("yaw");
-    return geometry::fromXyzMmRpyDeg(p);
-  }
+  if (tag.has("pose")) return yaml_read::readTransform(tag.map("pose"));
   const std::vector<double> m = tag.numbers("matrix", 16);
   try {
     return geometry::fromValues(geometry::PoseConvention::kMatrix, m);

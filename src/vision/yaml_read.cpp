@@ -3,9 +3,11 @@
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <stdexcept>
 #include <utility>
 
 #include "errors.hpp"
+#include "geometry/pose_convention.hpp"
 
 namespace pickcell::vision::yaml_read {
 namespace {
@@ -219,6 +221,27 @@ void MapReader::fail(std::string_view key, const std::string& reason) const {
   const YAML::Node value = n[std::string(key)];
   const int line = value.IsDefined() ? lineOf(value) : lineOf(node_);
   throw InputError(file_, line, path(key), reason);
+}
+
+geometry::Transform readTransform(const MapReader& map) {
+  if (map.has("matrix")) {
+    map.allowOnly({"matrix"});
+    const std::vector<double> m = map.numbers("matrix", 16);
+    try {
+      return geometry::fromValues(geometry::PoseConvention::kMatrix, m);
+    } catch (const std::invalid_argument& e) {
+      map.fail("matrix", std::string("is not a rigid transform: ") + e.what());
+    }
+  }
+  map.allowOnly({"x", "y", "z", "roll", "pitch", "yaw"});
+  geometry::XyzRpy p;
+  p.x_mm = map.number("x");
+  p.y_mm = map.number("y");
+  p.z_mm = map.number("z");
+  p.roll_deg = map.optionalNumber("roll").value_or(0);
+  p.pitch_deg = map.optionalNumber("pitch").value_or(0);
+  p.yaw_deg = map.optionalNumber("yaw").value_or(0);
+  return geometry::fromXyzMmRpyDeg(p);
 }
 
 }  // namespace pickcell::vision::yaml_read

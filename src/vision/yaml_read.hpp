@@ -11,6 +11,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "geometry/transform.hpp"
+
 namespace pickcell::vision::yaml_read {
 
 /// 1-based line of a node in its file, 0 when unknown.
@@ -76,5 +78,10 @@ class MapReader {
   std::string file_;
   std::string path_;
 };
+
+/// A rigid transform written in a mapping, in either of the project's two forms:
+/// {x, y, z, roll, pitch, yaw} (xyz_mm_rpy_deg; missing angles are 0) or {matrix: [16 numbers]}
+/// (row-major, mm). Throws InputError naming the key for anything else or a non-rigid matrix.
+geometry::Transform readTransform(const MapReader& map);
 
 }  // namespace pickcell::vision::yaml_read

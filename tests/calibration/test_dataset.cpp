@@ -140,8 +140,11 @@ TEST(TargetYaml, RejectsBadInputNamingKeyAndLine) {
       "type: apriltag\nsize_mm: 30\ntags:\n  - {id: 1, pose: {x: 0, y: 0, z: 0, roll: 0, "
       "pitch: 0, yaw: 0}}\n  - {id: 1, pose: {x: 0, y: 0, z: 0, roll: 0, pitch: 0, yaw: 0}}\n",
       5, "tags[1].id", "an earlier tag");
-  expectTargetError("type: apriltag\nsize_mm: 30\ntags:\n  - {id: 1, pose: {x: 0, y: 0, z: 0}}\n",
-                    4, "tags[0].pose.roll", "is missing");
+  // Angles may be left out (they are 0), positions may not: every transform in the project's
+  // files is read the same way.
+  expectTargetError(
+      "type: apriltag\nsize_mm: 30\ntags:\n  - {id: 1, pose: {x: 0, y: 0, roll: 5}}\n", 4,
+      "tags[0].pose.z", "is missing");
   expectTargetError("type: apriltag\nsize_mm: 30\ntags:\n  - {id: 1}\n", 4, "tags[0].pose",
                     "exactly one of");
   expectTargetError(
