@@ -8,6 +8,7 @@ function(pickcell_test_module name dir)
   endif()
   add_executable(${name} ${sources})
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main pickcell_warnings)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     PICKCELL_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
     PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

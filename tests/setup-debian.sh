@@ -8,6 +8,6 @@ apt-get install -y -qq --no-install-recommends \
   libvisp-dev libopencv-dev libceres-dev libeigen3-dev libyaml-cpp-dev \
   libmodbus-dev libsystemd-dev libgtest-dev libgmock-dev libbenchmark-dev \
   libaravis-dev libusb-1.0-0-dev aravis-tools-cli \
-  python3 >/dev/null
+  systemd python3 >/dev/null
 # An independent Modbus/TCP client for tests/drivers (pymodbus 3.0.0 in Debian 12).
 apt-get install -y -qq --no-install-recommends python3-pymodbus python3-serial-asyncio >/dev/null

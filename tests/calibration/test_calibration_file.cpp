@@ -14,29 +14,14 @@
 #include "calibration/report.hpp"
 #include "errors.hpp"
 #include "geometry/pose_convention.hpp"
+#include "temp_dir.hpp"
 
 namespace pickcell::calibration {
 namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (fs::temp_directory_path() / "pickcell-calfile-XXXXXX").string();
-    path_ = mkdtemp(pattern.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using pickcell::testing::TempDir;
 
 std::string readText(const fs::path& p) {
   std::ifstream in(p);

@@ -11,6 +11,7 @@
 #include "calibration/dataset.hpp"
 #include "errors.hpp"
 #include "geometry/pose_convention.hpp"
+#include "temp_dir.hpp"
 #include "vision/target.hpp"
 
 namespace pickcell::calibration {
@@ -19,26 +20,7 @@ namespace {
 namespace fs = std::filesystem;
 using geometry::PoseConvention;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (fs::temp_directory_path() / "pickcell-dataset-XXXXXX").string();
-    path_ = mkdtemp(pattern.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-  void write(const std::string& name, const std::string& text) const {
-    std::ofstream(path_ / name, std::ios::binary) << text;
-  }
-
- private:
-  fs::path path_;
-};
+using pickcell::testing::TempDir;
 
 // Expects `fn` to throw InputError whose file ends with `file`, with the given line (-1: any),
 // key and a message containing `fragment`.
