@@ -6,16 +6,12 @@ find_package(VISP 3.5 REQUIRED COMPONENTS visp_sensor)
 set(CMAKE_CXX_STANDARD 20)
 
 file(GLOB camera_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(FILTER camera_sources EXCLUDE REGEX ".*_main\\.cpp$")
 add_library(pickcell_camera STATIC ${camera_sources})
-target_include_directories(pickcell_camera PUBLIC ${PROJECT_SOURCE_DIR}/drivers)
+target_include_directories(pickcell_camera PUBLIC ${PROJECT_SOURCE_DIR}/drivers
+  ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(pickcell_camera
-  PUBLIC pickcell_vision pickcell_calibration ${OpenCV_LIBS}
+  PUBLIC pickcell_vision pickcell_sim pickcell_io ${OpenCV_LIBS}
   PRIVATE PkgConfig::ARAVIS visp_sensor pickcell_warnings)
 # ViSP 3.5's headers do not parse as C++20, so the file that includes them is C++17.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/v4l2_camera_visp.cpp
   PROPERTIES COMPILE_OPTIONS "-std=c++17")
-
-# Commissioning tool: grabs from the configured camera and prints status and timing per frame.
-add_executable(pickcell-camera-probe camera_probe_main.cpp)
-target_link_libraries(pickcell-camera-probe PRIVATE pickcell_camera pickcell_warnings)

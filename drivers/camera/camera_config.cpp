@@ -2,20 +2,19 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "calibration/dataset.hpp"
-#include "errors.hpp"
+#include "io/errors.hpp"
 #include "file_camera.hpp"
 #include "geometry/pose_convention.hpp"
 #include "gige_camera.hpp"
 #include "reconnecting_camera.hpp"
 #include "sim_camera.hpp"
 #include "v4l2_camera.hpp"
-#include "vision/yaml_read.hpp"
+#include "io/yaml_read.hpp"
 
 namespace pickcell::camera {
 namespace {
 
-using vision::yaml_read::MapReader;
+using io::yaml_read::MapReader;
 
 std::filesystem::path resolve(const std::filesystem::path& base, const std::string& text) {
   const std::filesystem::path p(text);
@@ -23,7 +22,7 @@ std::filesystem::path resolve(const std::filesystem::path& base, const std::stri
 }
 
 geometry::Transform parsePose(const MapReader& parent, std::string_view key) {
-  return vision::yaml_read::readTransform(parent.map(key));
+  return io::yaml_read::readTransform(parent.map(key));
 }
 
 std::vector<geometry::Transform> parsePoseList(const MapReader& parent, std::string_view key) {
@@ -33,7 +32,7 @@ std::vector<geometry::Transform> parsePoseList(const MapReader& parent, std::str
   }
   std::vector<geometry::Transform> poses;
   for (std::size_t i = 0; i < list.size(); ++i) {
-    poses.push_back(vision::yaml_read::readTransform(
+    poses.push_back(io::yaml_read::readTransform(
         MapReader(list[i], parent.file(), parent.path(key) + "[" + std::to_string(i) + "]")));
   }
   return poses;
@@ -56,8 +55,8 @@ SimCameraConfig parseSim(const MapReader& map, const std::filesystem::path& base
     map.fail("camera", "give exactly one of 'camera' (camera.yaml keys) or 'camera_file'");
   }
   c.intrinsics = map.has("camera")
-                     ? calibration::parseCamera(map.get("camera"), map.file(), map.path("camera"))
-                     : calibration::loadCameraFile(resolve(base, map.text("camera_file")));
+                     ? vision::parseCamera(map.get("camera"), map.file(), map.path("camera"))
+                     : vision::loadCameraFile(resolve(base, map.text("camera_file")));
   if (map.has("target") == map.has("target_file")) {
     map.fail("target", "give exactly one of 'target' (target.yaml keys) or 'target_file'");
   }
@@ -233,7 +232,7 @@ CameraConfig parseCameraConfig(const YAML::Node& node, const std::string& file,
 }
 
 CameraConfig loadCameraConfigFile(const std::filesystem::path& path) {
-  const YAML::Node root = vision::yaml_read::loadFile(path.string(), "the camera configuration");
+  const YAML::Node root = io::yaml_read::loadFile(path.string(), "the camera configuration");
   return parseCameraConfig(root, path.string(), "", path.parent_path());
 }
 

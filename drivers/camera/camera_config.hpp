@@ -17,7 +17,7 @@
 
 #include "geometry/transform.hpp"
 #include "vision/camera_model.hpp"
-#include "vision/render.hpp"
+#include "sim/render.hpp"
 #include "vision/target.hpp"
 
 namespace YAML {
@@ -48,7 +48,7 @@ struct SimJitter {
   double rotation_deg = 0;
 };
 
-/// `sim`: renders the target through vision::renderTarget, with known truth.
+/// `sim`: renders the target through sim::renderTarget, with known truth.
 struct SimCameraConfig {
   vision::CameraIntrinsics intrinsics;  ///< required (inline camera.yaml keys or `camera_file`)
   vision::TargetSpec target;            ///< required (inline target.yaml keys or `target_file`)
@@ -57,7 +57,7 @@ struct SimCameraConfig {
   /// `base_T_target` / `base_T_targets`; a pose is {x, y, z (mm), roll, pitch, yaw (deg)}.
   std::vector<geometry::Transform> camera_T_targets;
   SimJitter jitter;              ///< default: none
-  vision::RenderOptions render;  ///< `blur_sigma_px` 0.6, `noise_sigma` 2.0 (renderer defaults)
+  sim::RenderOptions render;  ///< `blur_sigma_px` 0.6, `noise_sigma` 2.0 (renderer defaults)
   std::uint64_t seed = 1;        ///< noise and jitter; the same seed gives the same frames
 };
 

@@ -7,7 +7,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "errors.hpp"
+#include "io/errors.hpp"
 
 namespace pickcell::camera {
 namespace {

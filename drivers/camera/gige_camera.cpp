@@ -7,7 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "errors.hpp"
+#include "io/errors.hpp"
 
 namespace pickcell::camera {
 namespace {

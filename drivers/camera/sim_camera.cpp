@@ -2,8 +2,8 @@
 
 #include <stdexcept>
 
-#include "errors.hpp"
-#include "vision/render.hpp"
+#include "io/errors.hpp"
+#include "sim/render.hpp"
 
 namespace pickcell::camera {
 
@@ -34,7 +34,7 @@ SimCamera::SimCamera(SimCameraConfig config) : config_(std::move(config)), rng_(
                      "apriltag targets cannot be rendered; use a circle grid or chessboard");
   }
   try {
-    rays_ = std::make_unique<vision::PixelRayGrid>(config_.intrinsics);
+    rays_ = std::make_unique<sim::PixelRayGrid>(config_.intrinsics);
   } catch (const std::invalid_argument& e) {
     throw InputError("", 0, "sim.camera", e.what());
   }
@@ -63,7 +63,7 @@ GrabResult SimCamera::grab(std::chrono::milliseconds /*timeout*/) {
   GrabResult result;
   try {
     result.image =
-        vision::renderTarget(*rays_, config_.target, camera_T_target, config_.render, rng_);
+        sim::renderTarget(*rays_, config_.target, camera_T_target, config_.render, rng_);
   } catch (const std::exception& e) {
     result.status = GrabStatus::kError;
     result.message = std::string("sim render failed: ") + e.what();

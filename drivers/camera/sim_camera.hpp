@@ -8,7 +8,7 @@
 
 #include "camera.hpp"
 #include "camera_config.hpp"
-#include "vision/render.hpp"
+#include "sim/render.hpp"
 
 namespace pickcell::camera {
 
@@ -36,7 +36,7 @@ class SimCamera : public Camera {
 
  private:
   SimCameraConfig config_;
-  std::unique_ptr<vision::PixelRayGrid> rays_;  // the lens inversion, computed once
+  std::unique_ptr<sim::PixelRayGrid> rays_;  // the lens inversion, computed once
   std::mt19937_64 rng_;
   std::size_t next_pose_ = 0;
   std::uint64_t counter_ = 0;

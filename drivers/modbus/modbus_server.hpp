@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "cell/register_bank.hpp"
-#include "errors.hpp"
+#include "io/errors.hpp"
 
 namespace pickcell::drivers {
 

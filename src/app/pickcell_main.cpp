@@ -5,12 +5,12 @@
 #include <string>
 #include <vector>
 
-#include "app/commands.hpp"
+#include "cli/commands.hpp"
 
 int main(int argc, char** argv) {
   const std::vector<std::string> args(argv + 1, argv + argc);
-  const pickcell::app::Console console{std::cout, std::cerr, isatty(STDERR_FILENO) == 1};
-  const int code = pickcell::app::run(args, console);
+  const pickcell::cli::Console console{std::cout, std::cerr, isatty(STDERR_FILENO) == 1};
+  const int code = pickcell::cli::run(args, console);
   std::cout.flush();
   return code;
 }

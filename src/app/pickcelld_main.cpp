@@ -14,17 +14,17 @@
 #include <string>
 #include <vector>
 
-#include "app/cell_service.hpp"
-#include "app/daemon_config.hpp"
-#include "app/logging.hpp"
-#include "app/notify.hpp"
+#include "service/cell_service.hpp"
+#include "service/daemon_config.hpp"
+#include "service/logging.hpp"
+#include "service/notify.hpp"
 #include "camera/camera.hpp"
-#include "errors.hpp"
+#include "io/errors.hpp"
 #include "modbus/modbus_server.hpp"
 
 namespace {
 
-using namespace pickcell::app;
+using namespace pickcell::service;
 
 constexpr const char* kUsage =
     R"(usage: pickcelld --config FILE [--check]

@@ -12,15 +12,15 @@
 
 #include "calibration/dataset.hpp"
 #include "calibration/report.hpp"
-#include "errors.hpp"
+#include "io/errors.hpp"
 #include "geometry/pose_convention.hpp"
-#include "vision/yaml_read.hpp"
+#include "io/yaml_read.hpp"
 
 namespace pickcell::calibration {
 namespace {
 
 namespace fs = std::filesystem;
-using vision::yaml_read::MapReader;
+using io::yaml_read::MapReader;
 
 constexpr std::string_view kFormat = "pickcell-calibration-1";
 
@@ -147,7 +147,7 @@ void writeCalibrationFile(const fs::path& path, const CalibrationRecord& record)
 CalibrationRecord readCalibrationFile(const fs::path& path) {
   const std::string file = path.string();
   const YAML::Node root =
-      vision::yaml_read::loadFile(file, "a calibration file written by pickcell calibrate");
+      io::yaml_read::loadFile(file, "a calibration file written by pickcell calibrate");
   const MapReader map(root, file, "");
   CalibrationRecord r;
   const std::string format = map.text("format");
@@ -163,7 +163,7 @@ CalibrationRecord readCalibrationFile(const fs::path& path) {
                  "dataset", "samples"});
   r.robot_T_camera = readTransform(map, cameraKey(r.mount));
   r.robot_T_target = readTransform(map, targetKey(r.mount));
-  r.camera = parseCamera(map.get("camera"), file, "camera");
+  r.camera = vision::parseCamera(map.get("camera"), file, "camera");
   if (auto mode = map.optionalText("intrinsics_mode")) {
     const auto parsed = parseIntrinsicsMode(*mode);
     if (!parsed)

@@ -9,15 +9,15 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "errors.hpp"
-#include "vision/yaml_read.hpp"
+#include "io/errors.hpp"
+#include "io/yaml_read.hpp"
 
 namespace pickcell::calibration {
 namespace {
 
 namespace fs = std::filesystem;
-using vision::yaml_read::MapReader;
-using vision::yaml_read::numberText;
+using io::yaml_read::MapReader;
+using io::yaml_read::numberText;
 
 std::string trim(std::string_view s) {
   std::size_t b = 0;
@@ -147,49 +147,6 @@ std::optional<IntrinsicsMode> parseIntrinsicsMode(std::string_view name) {
   if (name == "refine") return IntrinsicsMode::kRefine;
   if (name == "estimate") return IntrinsicsMode::kEstimate;
   return std::nullopt;
-}
-
-vision::CameraIntrinsics parseCamera(const YAML::Node& node, const std::string& file,
-                                     const std::string& key_prefix) {
-  const MapReader map(node, file, key_prefix);
-  map.allowOnly({"width", "height", "fx", "fy", "cx", "cy", "distortion", "calibrated"});
-  vision::CameraIntrinsics camera;
-  camera.width = map.integer("width");
-  camera.height = map.integer("height");
-  for (const auto& [key, value] : {std::pair{"width", camera.width}, {"height", camera.height}}) {
-    if (value < 16 || value > 100000) {
-      map.fail(key,
-               "is " + std::to_string(value) + ", expected an image size in pixels (16..100000)");
-    }
-  }
-  camera.fx = map.number("fx");
-  camera.fy = map.number("fy");
-  camera.cx = map.number("cx");
-  camera.cy = map.number("cy");
-  for (const auto& [key, value] : {std::pair{"fx", camera.fx}, {"fy", camera.fy}}) {
-    if (value <= 0) map.fail(key, "is " + numberText(value) + ", expected a focal length > 0 (px)");
-  }
-  if (camera.cx < 0 || camera.cx > camera.width) {
-    map.fail("cx", "is " + numberText(camera.cx) +
-                       ", expected a principal point inside the image (0.." +
-                       std::to_string(camera.width) + ")");
-  }
-  if (camera.cy < 0 || camera.cy > camera.height) {
-    map.fail("cy", "is " + numberText(camera.cy) +
-                       ", expected a principal point inside the image (0.." +
-                       std::to_string(camera.height) + ")");
-  }
-  if (map.has("distortion")) {
-    const std::vector<double> d = map.numbers("distortion", 5);
-    std::copy(d.begin(), d.end(), camera.distortion.begin());
-  }
-  camera.calibrated = map.flag("calibrated");
-  return camera;
-}
-
-vision::CameraIntrinsics loadCameraFile(const fs::path& path) {
-  const YAML::Node root = vision::yaml_read::loadFile(path.string(), "camera intrinsics");
-  return parseCamera(root, path.string(), "");
 }
 
 std::vector<DatasetEntry> parsePosesCsv(std::string_view text, const std::string& file,
@@ -339,7 +296,7 @@ Dataset loadDataset(const fs::path& directory) {
   const fs::path dataset_file = directory / "dataset.yaml";
   if (fs::exists(dataset_file, ec)) {
     const std::string file = dataset_file.string();
-    const YAML::Node root = vision::yaml_read::loadFile(file, "dataset settings");
+    const YAML::Node root = io::yaml_read::loadFile(file, "dataset settings");
     const MapReader map(root, file, "");
     map.allowOnly({"mount", "pose_format", "robot_sigma_mm", "robot_sigma_deg"});
     if (auto m = map.optionalText("mount")) {
@@ -370,7 +327,7 @@ Dataset loadDataset(const fs::path& directory) {
   dataset.target = vision::loadTargetFile((directory / "target.yaml").string());
 
   const fs::path camera_file = directory / "camera.yaml";
-  if (fs::exists(camera_file, ec)) dataset.camera = loadCameraFile(camera_file);
+  if (fs::exists(camera_file, ec)) dataset.camera = vision::loadCameraFile(camera_file);
 
   const fs::path poses = directory / "poses.csv";
   dataset.poses_file = poses.string();

@@ -42,13 +42,6 @@ struct Dataset {
 /// Reads a dataset directory. Throws pickcell::InputError naming the file, line and key.
 Dataset loadDataset(const std::filesystem::path& directory);
 
-/// Reads camera.yaml-style intrinsics. Throws pickcell::InputError.
-vision::CameraIntrinsics loadCameraFile(const std::filesystem::path& path);
-
-/// Parses camera.yaml keys from a mapping (also used by the calibration file's `camera:`).
-vision::CameraIntrinsics parseCamera(const YAML::Node& node, const std::string& file,
-                                     const std::string& key_prefix);
-
 /// Parses the text of poses.csv. Image paths are resolved against `image_dir`. `file` feeds
 /// messages. Throws pickcell::InputError naming file:line and the column.
 std::vector<DatasetEntry> parsePosesCsv(std::string_view text, const std::string& file,

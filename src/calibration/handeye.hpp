@@ -28,12 +28,13 @@
 
 #include <Eigen/Core>
 
+#include "geometry/mount.hpp"
 #include "geometry/transform.hpp"
 #include "vision/camera_model.hpp"
 
 namespace pickcell::calibration {
 
-enum class Mount { kEyeToHand, kEyeInHand };
+using geometry::Mount;
 enum class IntrinsicsMode {
   kFixed,     ///< use the given intrinsics as they are
   kRefine,    ///< start from the given intrinsics and refine them with the hand-eye unknowns

@@ -7,7 +7,7 @@
 #include <set>
 #include <utility>
 
-#include "errors.hpp"
+#include "io/errors.hpp"
 #include "vision/detector.hpp"
 #include "vision/pnp.hpp"
 

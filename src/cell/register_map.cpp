@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <string>
 
-#include "errors.hpp"
+#include "io/errors.hpp"
 
 namespace pickcell::cell {
 namespace {

@@ -21,6 +21,10 @@
 #include "cell/word_codec.hpp"
 #include "geometry/pose_convention.hpp"
 
+namespace pickcell::io::yaml_read {
+class MapReader;
+}
+
 namespace pickcell::cell {
 
 /// Bumped whenever an address or a meaning changes; appending registers to a block also bumps it.
@@ -120,6 +124,11 @@ struct RegisterMapOptions {
 /// Throws pickcell::InputError (key `modbus.pose_convention` / `modbus.heartbeat_period_ms`) for
 /// a convention that is not 6 values or a zero heartbeat period.
 void validate(const RegisterMapOptions& options);
+
+/// Reads the register-map keys of a `modbus:` mapping (float_word_order, value_encoding,
+/// pose_convention, heartbeat_period_ms; other keys are left to the caller). Throws
+/// pickcell::InputError naming the key.
+RegisterMapOptions parseRegisterMapOptions(const io::yaml_read::MapReader& modbus);
 
 enum class Access : std::uint8_t { kRead, kReadWrite };
 enum class RegisterType : std::uint8_t {

@@ -5,9 +5,15 @@
 #pragma once
 
 #include <array>
+#include <filesystem>
+#include <string>
 #include <opencv2/core/mat.hpp>
 
 #include <Eigen/Core>
+
+namespace YAML {
+class Node;
+}
 
 namespace pickcell::vision {
 
@@ -61,5 +67,14 @@ Eigen::Vector2d project(const CameraIntrinsics& camera, const Eigen::Vector3d& p
 /// Inverts the distortion: the normalised coordinates (x/z, y/z) whose projection is `pixel`.
 /// Iterative (Gauss-Newton on the forward model); exact to ~1e-10 for sane lenses.
 Eigen::Vector2d undistortPixel(const CameraIntrinsics& camera, const Eigen::Vector2d& pixel);
+
+/// Parses camera.yaml keys (width, height, fx, fy, cx, cy, distortion, calibrated) from a mapping;
+/// also the calibration file's `camera:` and a config's `camera`. `file` and `key_prefix` feed
+/// messages. Throws pickcell::InputError naming the key.
+CameraIntrinsics parseCamera(const YAML::Node& node, const std::string& file,
+                             const std::string& key_prefix);
+
+/// Reads a camera.yaml file. Throws pickcell::InputError.
+CameraIntrinsics loadCameraFile(const std::filesystem::path& path);
 
 }  // namespace pickcell::vision

@@ -6,12 +6,14 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "errors.hpp"
+#include "io/errors.hpp"
 #include "geometry/pose_convention.hpp"
 #include "vision/target.hpp"
-#include "vision/yaml_read.hpp"
+#include "io/yaml_read.hpp"
 
 namespace pickcell::vision {
+
+namespace yaml_read = io::yaml_read;
 namespace {
 
 using yaml_read::MapReader;

@@ -5,12 +5,12 @@ target_link_libraries(pickcell_bench_opencv PUBLIC pickcell_geometry ${OpenCV_LI
   PRIVATE pickcell_warnings)
 
 add_executable(pickcell-bench-calibration calibration_benchmark_main.cpp)
-target_link_libraries(pickcell-bench-calibration PRIVATE pickcell_bench_opencv pickcell_synth
+target_link_libraries(pickcell-bench-calibration PRIVATE pickcell_bench_opencv pickcell_sim
   pickcell_calibration pickcell_warnings)
 
 # pickcell-bench-cell: the cell service measured from outside, as a PLC sees it.
 add_executable(pickcell-bench-cell cell_benchmark_main.cpp)
-target_link_libraries(pickcell-bench-cell PRIVATE pickcell_app PkgConfig::MODBUS pickcell_warnings)
+target_link_libraries(pickcell-bench-cell PRIVATE pickcell_service pickcell_sim PkgConfig::MODBUS pickcell_warnings)
 target_compile_definitions(pickcell-bench-cell PRIVATE PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   PICKCELLD_BINARY="$<TARGET_FILE:pickcelld>")
 add_dependencies(pickcell-bench-cell pickcelld)

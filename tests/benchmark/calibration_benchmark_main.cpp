@@ -23,7 +23,7 @@
 #include "calibration/handeye.hpp"
 #include "calibration/verify.hpp"
 #include "opencv_handeye.hpp"
-#include "synth_cell.hpp"
+#include "sim/synth_cell.hpp"
 #include "vision/detector.hpp"
 #include "vision/pnp.hpp"
 
@@ -86,8 +86,8 @@ Args parseArgs(int argc, char** argv) {
 }
 
 /// Renders and detects every sample on all cores; returns detections and the detection-only time.
-std::vector<vision::Detection> renderAndDetect(const synth::CellRenderer& renderer,
-                                               const std::vector<synth::SyntheticSample>& samples,
+std::vector<vision::Detection> renderAndDetect(const sim::CellRenderer& renderer,
+                                               const std::vector<sim::SyntheticSample>& samples,
                                                const vision::TargetSpec& target,
                                                double* detect_seconds) {
   std::vector<vision::Detection> detections(samples.size());
@@ -125,7 +125,7 @@ struct Row {
   bool ok = true;
 };
 
-Row verifyRow(const std::string& name, const synth::SyntheticCell& cell,
+Row verifyRow(const std::string& name, const sim::SyntheticCell& cell,
               const vision::CameraIntrinsics& camera, const geometry::Transform& base_T_camera,
               const geometry::Transform& flange_T_target,
               const std::vector<vision::Detection>& validation,
@@ -140,7 +140,7 @@ Row verifyRow(const std::string& name, const synth::SyntheticCell& cell,
     const vision::PnpResult pnp = vision::estimatePose(camera, object_points, validation[i]);
     if (!pnp.ok) continue;
     const geometry::Transform predicted = calibration::predictBaseTFlange(
-        calibration::Mount::kEyeToHand, base_T_camera, flange_T_target, pnp.camera_T_target);
+        geometry::Mount::kEyeToHand, base_T_camera, flange_T_target, pnp.camera_T_target);
     errors.push_back(calibration::poseError(cell.validation[i].base_T_flange_recorded, predicted));
   }
   const calibration::ErrorStats stats = calibration::summarise(errors);
@@ -158,14 +158,14 @@ struct SeedOutcome {
 };
 
 SeedOutcome runSeed(const Args& args, std::uint64_t seed, double* images_per_second) {
-  synth::SceneConfig config;
+  sim::SceneConfig config;
   config.seed = seed;
   config.calibration_samples = args.samples;
   config.validation_samples = args.validation;
   if (args.width != 1920 || args.height != 1200)
-    synth::setImageSize(config, args.width, args.height);
-  const synth::SyntheticCell cell = synth::generateCell(config);
-  const synth::CellRenderer renderer(cell);
+    sim::setImageSize(config, args.width, args.height);
+  const sim::SyntheticCell cell = sim::generateCell(config);
+  const sim::CellRenderer renderer(cell);
   const std::vector<Eigen::Vector3d> object_points = vision::objectPoints(config.target);
 
   double detect_seconds = 0;

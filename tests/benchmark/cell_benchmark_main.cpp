@@ -32,11 +32,11 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "app/daemon_config.hpp"
+#include "service/daemon_config.hpp"
 #include "cell/register_map.hpp"
 #include "vision/detector.hpp"
 #include "vision/pnp.hpp"
-#include "vision/render.hpp"
+#include "sim/render.hpp"
 
 namespace {
 
@@ -150,12 +150,12 @@ int main(int argc, char** argv) {
 
   // The scene: pose 0 of the shipped simulated cell, 1920x1200.
   const fs::path config_dir = fs::path(PICKCELL_SOURCE_DIR) / "config";
-  const pickcell::app::DaemonConfig sim =
-      pickcell::app::loadDaemonConfig(config_dir / "pickcelld.yaml");
+  const pickcell::service::DaemonConfig sim =
+      pickcell::service::loadDaemonConfig(config_dir / "pickcelld.yaml");
   std::string pattern = (fs::temp_directory_path() / "pickcell-bench-XXXXXX").string();
   const fs::path dir = ::mkdtemp(pattern.data());
   std::mt19937_64 rng(3);
-  const cv::Mat image = pickcell::vision::renderTarget(
+  const cv::Mat image = pickcell::sim::renderTarget(
       sim.camera.sim.intrinsics, sim.camera.sim.target, sim.camera.sim.camera_T_targets[0],
       sim.camera.sim.render, rng);
   cv::imwrite((dir / "frame.png").string(), image);

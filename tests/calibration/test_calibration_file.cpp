@@ -12,9 +12,9 @@
 
 #include "calibration/calibration_file.hpp"
 #include "calibration/report.hpp"
-#include "errors.hpp"
+#include "io/errors.hpp"
 #include "geometry/pose_convention.hpp"
-#include "temp_dir.hpp"
+#include "support/temp_dir.hpp"
 
 namespace pickcell::calibration {
 namespace {

@@ -7,7 +7,7 @@
 
 #include "calibration/closed_form.hpp"
 #include "calibration/cost_functions.hpp"
-#include "handeye_scene.hpp"
+#include "support/handeye_scene.hpp"
 
 namespace pickcell::calibration {
 namespace {

@@ -9,9 +9,9 @@
 #include <yaml-cpp/yaml.h>
 
 #include "calibration/dataset.hpp"
-#include "errors.hpp"
+#include "io/errors.hpp"
 #include "geometry/pose_convention.hpp"
-#include "temp_dir.hpp"
+#include "support/temp_dir.hpp"
 #include "vision/target.hpp"
 
 namespace pickcell::calibration {

@@ -13,7 +13,7 @@
 
 #include "calibration/closed_form.hpp"
 #include "calibration/handeye.hpp"
-#include "handeye_scene.hpp"
+#include "support/handeye_scene.hpp"
 
 namespace pickcell::calibration {
 namespace {

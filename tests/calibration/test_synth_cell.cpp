@@ -20,11 +20,11 @@
 
 #include "geometry/pose_convention.hpp"
 #include "geometry/transform.hpp"
-#include "synth_cell.hpp"
+#include "sim/synth_cell.hpp"
 #include "vision/camera_model.hpp"
 #include "vision/target.hpp"
 
-namespace pickcell::synth {
+namespace pickcell::sim {
 namespace {
 
 namespace fs = std::filesystem;
@@ -67,7 +67,7 @@ TEST(SynthCell, EverySampleKeepsTheWholeBoardInViewAndIsWellSpread) {
   double depth_min = 1e9;
   double depth_max = 0;
   double widest_rotation = 0;
-  const auto rect = vision::boardRectangle(cell.config.target, cell.config.render);
+  const auto rect = sim::boardRectangle(cell.config.target, cell.config.render);
   for (const auto* set : {&cell.calibration, &cell.validation}) {
     for (const auto& s : *set) {
       for (const auto& p : cell.trueImagePoints(s)) {
@@ -170,7 +170,7 @@ TEST(SynthCell, SameSeedSameCellOtherSeedOtherCell) {
 
 TEST(SynthCell, EyeInHandChainsThroughTheFlangeCamera) {
   SceneConfig config;
-  config.mount = calibration::Mount::kEyeInHand;
+  config.mount = geometry::Mount::kEyeInHand;
   config.calibration_samples = 10;
   config.validation_samples = 2;
   const SyntheticCell cell = generateCell(config);
@@ -326,4 +326,4 @@ TEST(SynthCell, ImpossibleConfigsAreRejectedWithAReason) {
 }
 
 }  // namespace
-}  // namespace pickcell::synth
+}  // namespace pickcell::sim

@@ -15,7 +15,7 @@
 
 #include "cell/cell_controller.hpp"
 #include "cell/pick_cycle.hpp"
-#include "cell_scene.hpp"
+#include "support/cell_scene.hpp"
 
 namespace pickcell::cell {
 namespace {

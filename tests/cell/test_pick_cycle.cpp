@@ -8,8 +8,8 @@
 #include <string>
 
 #include "cell/pick_cycle.hpp"
-#include "cell_scene.hpp"
-#include "errors.hpp"
+#include "support/cell_scene.hpp"
+#include "io/errors.hpp"
 
 namespace pickcell::cell {
 namespace {

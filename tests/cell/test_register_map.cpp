@@ -5,7 +5,7 @@
 #include <set>
 #include <sstream>
 
-#include "errors.hpp"
+#include "io/errors.hpp"
 
 namespace pickcell::cell {
 namespace {

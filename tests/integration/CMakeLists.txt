@@ -1,13 +1,10 @@
 # Integration tests: the real pickcelld process on loopback, driven like a PLC (libmodbus in the
 # test, pymodbus, the simulated PLC tool), plus the systemd unit and notify protocol.
 file(GLOB integration_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
-if(NOT integration_sources OR NOT TARGET pickcelld)
-  return()
-endif()
 add_executable(test_integration ${integration_sources})
-target_include_directories(test_integration PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(test_integration PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
 # The test is the PLC: it may use libmodbus directly (the product keeps it in drivers/).
-target_link_libraries(test_integration PRIVATE pickcell_app PkgConfig::MODBUS GTest::gtest
+target_link_libraries(test_integration PRIVATE pickcell_service pickcell_test_support PkgConfig::MODBUS GTest::gtest
   GTest::gtest_main pickcell_warnings)
 target_compile_definitions(test_integration PRIVATE
   PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -8,9 +8,9 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "app/daemon_config.hpp"
+#include "service/daemon_config.hpp"
 #include "daemon_harness.hpp"
-#include "vision/render.hpp"
+#include "sim/render.hpp"
 
 namespace pickcell::integration {
 namespace {
@@ -37,7 +37,7 @@ TEST(Service, SimCellAnswersTheTruthAndKeepsTheHandshakeRules) {
   ScratchDir dir;
   const int port = freePort();
   const fs::path config_file = copyShippedSimCell(dir.path(), port);
-  const app::DaemonConfig config = app::loadDaemonConfig(config_file);
+  const service::DaemonConfig config = service::loadDaemonConfig(config_file);
   Process daemon(daemonArgs(config_file), dir / "daemon.log");
   Plc plc(port);
   ASSERT_TRUE(plc.connect(kStart)) << daemon.log();
@@ -52,7 +52,7 @@ TEST(Service, SimCellAnswersTheTruthAndKeepsTheHandshakeRules) {
 
   // Setpoints of both jobs match base_T_camera * camera_T_target * work_T_flange of the scene.
   for (std::uint16_t job : {1, 2, 1}) {
-    const auto truth = app::simulatedSetpoints(config, job);
+    const auto truth = service::simulatedSetpoints(config, job);
     ASSERT_EQ(truth.size(), 5u);
     const std::uint16_t id = locate(plc, job);
     const auto r = plc.waitForResult(id, kCycle);
@@ -98,7 +98,7 @@ TEST(Service, SimCellAnswersTheTruthAndKeepsTheHandshakeRules) {
     const std::uint16_t third = locate(plc, 1);
     const auto ok = plc.waitForResult(third, kCycle);
     ASSERT_TRUE(ok);
-    expectMatchesTruth(*ok, app::simulatedSetpoints(config, 1));
+    expectMatchesTruth(*ok, service::simulatedSetpoints(config, 1));
   }
 
   // Writes to read-only or unmapped registers: exception 02, nothing changed.
@@ -138,11 +138,11 @@ TEST(Service, IndependentPymodbusClient) {
   ScratchDir dir;
   const int port = freePort();
   const fs::path config_file = copyShippedSimCell(dir.path(), port);
-  const app::DaemonConfig config = app::loadDaemonConfig(config_file);
+  const service::DaemonConfig config = service::loadDaemonConfig(config_file);
   Process daemon(daemonArgs(config_file), dir / "daemon.log");
   std::vector<std::string> args = {"/usr/bin/python3", PICKCELL_PYMODBUS_PLC, "--port",
                                    std::to_string(port)};
-  for (const auto& t : app::simulatedSetpoints(config, 1)) {
+  for (const auto& t : service::simulatedSetpoints(config, 1)) {
     const std::vector<double> v = geometry::toValues(geometry::PoseConvention::kXyzMmRpyDeg, t);
     std::string text;
     for (double x : v) text += (text.empty() ? "" : ",") + std::to_string(x);
@@ -180,16 +180,16 @@ TEST(Service, FileCameraAnswersTheTruthAndRecoversFromALostCamera) {
   const int port = freePort();
   // Render the sim cell's scenes into images and serve them with the file camera instead.
   const fs::path sim_file = copyShippedSimCell(dir.path(), port);
-  const app::DaemonConfig sim = app::loadDaemonConfig(sim_file);
+  const service::DaemonConfig sim = service::loadDaemonConfig(sim_file);
   const fs::path images = dir / "images";
   fs::create_directories(images);
-  const vision::PixelRayGrid rays(sim.camera.sim.intrinsics);
+  const sim::PixelRayGrid rays(sim.camera.sim.intrinsics);
   std::mt19937_64 rng(7);
   std::vector<geometry::Transform> truth;
   for (std::size_t i = 0; i < sim.camera.sim.camera_T_targets.size(); ++i) {
     const auto& camera_T_target = sim.camera.sim.camera_T_targets[i];
     const cv::Mat image =
-        vision::renderTarget(rays, sim.camera.sim.target, camera_T_target, {}, rng);
+        sim::renderTarget(rays, sim.camera.sim.target, camera_T_target, {}, rng);
     ASSERT_TRUE(cv::imwrite((images / ("frame_" + std::to_string(i) + ".png")).string(), image));
     truth.push_back(sim.calibration->base_T_camera * camera_T_target * sim.jobs[0].work_T_flange);
   }

@@ -1,4 +1,4 @@
-// The detector against ground truth: rendered boards (vision::renderTarget) with known poses, and
+// The detector against ground truth: rendered boards (sim::renderTarget) with known poses, and
 // the real ViSP images. Accuracy is measured against the centroid of the true disk image (a
 // polygon of projected boundary points), the quantity a centroid can measure.
 #include <gtest/gtest.h>
@@ -15,14 +15,15 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "geometry/transform.hpp"
-#include "synth_cell.hpp"
+#include "sim/synth_cell.hpp"
 #include "vision/camera_model.hpp"
 #include "vision/detector.hpp"
 #include "vision/detector_internal.hpp"
-#include "vision/render.hpp"
+#include "sim/render.hpp"
 #include "vision/target.hpp"
 
 namespace pickcell::vision {
+using namespace pickcell::sim;  // the renderer draws the test images
 namespace {
 
 using Eigen::Vector2d;
@@ -235,13 +236,13 @@ TEST(Detector, PyramidSearchGivesTheFullResolutionCentres) {
   // Frames of the default synthetic cell (1920 x 1200, 29 px circles). Samples 38, 49, 127 and
   // 161 are steep views where the full-resolution blob detector reports some circles twice
   // (66-76 candidates for 63), which made the grid search fail before duplicates were dropped.
-  const synth::SyntheticCell cell = synth::generateCell(synth::SceneConfig{});
-  const synth::CellRenderer renderer(cell);
+  const sim::SyntheticCell cell = sim::generateCell(sim::SceneConfig{});
+  const sim::CellRenderer renderer(cell);
   const TargetSpec& t = cell.config.target;
   DetectorOptions full_only;
   full_only.pyramid_levels = 0;
   for (const int i : {0, 38, 49, 77, 127, 161}) {
-    const synth::SyntheticSample& sample = cell.calibration[static_cast<std::size_t>(i)];
+    const sim::SyntheticSample& sample = cell.calibration[static_cast<std::size_t>(i)];
     const cv::Mat image = renderer.render(sample);
     const Detection d = detectTarget(image, t);
     ASSERT_TRUE(d.found) << "sample " << i << ": " << d.failure;

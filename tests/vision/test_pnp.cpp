@@ -16,10 +16,11 @@
 #include "vision/camera_model.hpp"
 #include "vision/detector.hpp"
 #include "vision/pnp.hpp"
-#include "vision/render.hpp"
+#include "sim/render.hpp"
 #include "vision/target.hpp"
 
 namespace pickcell::vision {
+using namespace pickcell::sim;  // the renderer draws the test images
 namespace {
 
 using Eigen::Vector2d;

@@ -5,8 +5,8 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "camera/file_camera.hpp"
-#include "errors.hpp"
-#include "test_support.hpp"
+#include "io/errors.hpp"
+#include "support/camera_fixtures.hpp"
 
 namespace pickcell::camera {
 namespace {

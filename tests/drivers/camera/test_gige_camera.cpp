@@ -10,8 +10,8 @@
 #include "camera/gige_camera.hpp"
 #include "camera/reconnecting_camera.hpp"
 #include "camera/sim_camera.hpp"
-#include "errors.hpp"
-#include "test_support.hpp"
+#include "io/errors.hpp"
+#include "support/camera_fixtures.hpp"
 
 namespace pickcell::camera {
 namespace {

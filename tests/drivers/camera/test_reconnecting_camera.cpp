@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
 #include "camera/reconnecting_camera.hpp"
-#include "camera/scripted_camera.hpp"
-#include "errors.hpp"
+#include "support/scripted_camera.hpp"
+#include "io/errors.hpp"
 
 namespace pickcell::camera {
 namespace {

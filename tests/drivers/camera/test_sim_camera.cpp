@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "camera/sim_camera.hpp"
-#include "errors.hpp"
-#include "test_support.hpp"
+#include "io/errors.hpp"
+#include "support/camera_fixtures.hpp"
 
 namespace pickcell::camera {
 namespace {

@@ -1,0 +1,71 @@
+#include "cli/commands.hpp"
+
+namespace pickcell::cli {
+
+std::string mainUsage() {
+  return R"(usage: pickcell COMMAND [ARGS]
+
+Camera-to-robot calibration for a vision-guided picking cell.
+
+commands:
+  calibrate DATASET     calibrate camera and robot from a dataset directory
+  verify DATASET        check a calibration on samples it was not computed from
+  import-visp SRC OUT   convert ViSP's hand-eye example data into a dataset directory
+  registers             print the Modbus register map and result codes for the PLC
+
+Run 'pickcell COMMAND --help' for a command's options.
+Exit codes: 0 success, 1 no result (calibration or check failed), 2 usage or input error.
+)";
+}
+
+std::string calibrateUsage() {
+  return R"(usage: pickcell calibrate DATASET [--out FILE] [--intrinsics fixed|refine|estimate] [--json]
+
+Detects the target in every image of DATASET (target.yaml, poses.csv, optional camera.yaml and
+dataset.yaml), solves for the camera and target poses by least squares on pixel reprojection
+error, and writes the calibration file.
+
+options:
+  --out FILE        calibration file to write (default DATASET/calibration.yaml); written
+                    atomically: on any error no file is created or replaced
+  --intrinsics M    fixed: use camera.yaml as is; refine: start from camera.yaml and refine;
+                    estimate: estimate from the same images. Default: fixed if camera.yaml says
+                    calibrated: true, refine if calibrated: false, estimate without camera.yaml
+  --json            print the result as JSON on stdout instead of the summary table
+)";
+}
+
+std::string verifyUsage() {
+  return R"(usage: pickcell verify DATASET --calibration FILE [--json]
+       pickcell verify DATASET --leave-one-out [--intrinsics fixed|refine|estimate] [--json]
+
+Accuracy check: from each image, predict the flange pose through the calibration
+(base_T_camera * camera_T_target * inverse(flange_T_target), or the eye-in-hand chain) and compare
+it with the pose recorded in poses.csv. Prints per sample and as max |error| and RMS: dx, dy, dz
+(mm), droll, dpitch, dyaw (deg), position error (mm) and rotation angle (deg).
+
+options:
+  --calibration FILE  the calibration file to check; DATASET should hold samples that were not
+                      used to compute it
+  --leave-one-out     calibrate without sample k and check on sample k, for every k (for small
+                      sets); --intrinsics as for calibrate
+  --json              print {"samples", "skipped", "max_abs", "rms", ...} as JSON on stdout
+)";
+}
+
+std::string importVispUsage() {
+  return R"(usage: pickcell import-visp SRC_DIR OUT_DIR [--mount eye_to_hand|eye_in_hand] [--no-copy] [--force]
+
+Converts ViSP's hand-eye calibration data (franka_pose_rPe_N.yaml, franka_image-N.png,
+franka_camera.xml, apriltag-data.txt or chessboard-data.txt) into a pickcell dataset directory:
+poses.csv in pose_format xyz_m_thetau, camera.yaml (calibrated: true), target.yaml, dataset.yaml.
+An AprilTag's id is read from the images.
+
+options:
+  --mount M   eye_to_hand or eye_in_hand; default from SRC_DIR's name (eye-to-hand / eye-in-hand)
+  --no-copy   refer to the images in SRC_DIR by relative paths instead of copying them
+  --force     write into an OUT_DIR that is not empty (files of the same name are replaced)
+)";
+}
+
+}  // namespace pickcell::cli

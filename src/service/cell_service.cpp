@@ -1,0 +1,190 @@
+#include "service/cell_service.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "camera/sim_camera.hpp"
+#include "geometry/pose_convention.hpp"
+
+namespace pickcell::service {
+namespace {
+
+std::string fixed(double value, int decimals) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, value);
+  return buffer;
+}
+
+std::string poseText(const geometry::Transform& pose, geometry::PoseConvention convention) {
+  const std::vector<double> values = geometry::toValues(convention, pose);
+  const std::vector<std::string> names = geometry::columnNames(convention);
+  std::string text;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    text += (i ? " " : "") + names[i] + "=" + fixed(values[i], 4);
+  }
+  return text;
+}
+
+int configuredWidth(const DaemonConfig& config, bool height) {
+  switch (config.camera.driver) {
+    case camera::DriverKind::kSim:
+      return height ? config.camera.sim.intrinsics.height : config.camera.sim.intrinsics.width;
+    case camera::DriverKind::kV4l2:
+      return height ? config.camera.v4l2.height : config.camera.v4l2.width;
+    default:
+      return 0;
+  }
+}
+
+}  // namespace
+
+cell::Frame::Status toFrameStatus(camera::GrabStatus status) {
+  switch (status) {
+    case camera::GrabStatus::kOk:
+      return cell::Frame::Status::kOk;
+    case camera::GrabStatus::kTimeout:
+      return cell::Frame::Status::kTimeout;
+    case camera::GrabStatus::kDisconnected:
+      return cell::Frame::Status::kDisconnected;
+    case camera::GrabStatus::kError:
+      return cell::Frame::Status::kError;
+  }
+  return cell::Frame::Status::kError;
+}
+
+CameraFrameSource::CameraFrameSource(camera::Camera& camera, int width, int height)
+    : camera_(camera), width_(width), height_(height) {}
+
+cell::Frame CameraFrameSource::grab(std::chrono::milliseconds timeout) {
+  camera::GrabResult r = camera_.grab(timeout);
+  cell::Frame frame;
+  frame.status = toFrameStatus(r.status);
+  frame.message = std::move(r.message);
+  frame.image = std::move(r.image);
+  frame.timestamp = r.timestamp;
+  if (r.ok()) last_counter_ = r.frame_counter;
+  return frame;
+}
+
+int CameraFrameSource::width() const {
+  const int w = camera_.info().width;
+  return w > 0 ? w : width_;
+}
+
+int CameraFrameSource::height() const {
+  const int h = camera_.info().height;
+  return h > 0 ? h : height_;
+}
+
+std::string CameraFrameSource::name() const {
+  const camera::CameraInfo info = camera_.info();
+  return info.device.empty() || info.device == info.driver ? info.driver
+                                                           : info.driver + " " + info.device;
+}
+
+std::string describeOutcome(const cell::CycleOutcome& outcome,
+                            geometry::PoseConvention convention) {
+  const cell::CycleResult& r = outcome.result;
+  std::string line = "request " + std::to_string(r.response_id) + " job " + std::to_string(r.job) +
+                     ": " + std::string(cell::resultCodeName(r.code));
+  if (r.code == cell::ResultCode::kSuccess) {
+    line += " setpoint " + poseText(r.base_T_flange, convention) + " rms " +
+            fixed(r.reprojection_rms_px, 3) + " px";
+  } else if (!outcome.detail.empty()) {
+    line += " (" + outcome.detail + ")";
+  }
+  line += " cycle " + std::to_string(r.cycle_time_ms) + " ms (grab " + fixed(outcome.grab_ms, 1) +
+          ", detect " + fixed(outcome.detect_ms, 1) + ", pnp " + fixed(outcome.pnp_ms, 1) + ")";
+  return line;
+}
+
+CellService::CellService(const DaemonConfig& config, Logger& log, Notifier& notifier)
+    : config_(config), log_(log), notifier_(notifier) {
+  log_.info("opening camera (driver " + std::string(camera::driverName(config.camera.driver)) +
+            ")");
+  camera_ = camera::makeCamera(config.camera);
+  const camera::CameraInfo info = camera_->info();
+  log_.info(
+      "camera: " + info.driver + " '" + info.device + "'" +
+      (info.model.empty() ? "" : " " + info.model) +
+      (info.width > 0 ? " " + std::to_string(info.width) + "x" + std::to_string(info.height) : ""));
+  frames_ = std::make_unique<CameraFrameSource>(*camera_, configuredWidth(config, false),
+                                                configuredWidth(config, true));
+  bank_ = std::make_unique<cell::RegisterBank>(registerMapOptions(config));
+  cycle_ = std::make_unique<cell::PickCycle>(pickCycleConfig(config), *frames_);
+  if (!config.calibration) {
+    log_.warning("no calibration configured: every pick answers calibration_missing");
+  }
+  drivers::ModbusServerConfig server_config = modbusServerConfig(config);
+  server_config.log = [this](const std::string& line) { log_.info("modbus: " + line); };
+  server_ = std::make_unique<drivers::ModbusServer>(server_config, *bank_);
+
+  cell::ControllerHooks hooks;
+  hooks.watchdog = [this] { notifier_.watchdog(); };
+  hooks.status = [this](cell::CellState state, const std::string& text) {
+    notifier_.status(text);
+    log_.log(state == cell::CellState::kFault ? LogLevel::kWarning : LogLevel::kNotice,
+             "status: " + text);
+  };
+  hooks.cycle_done = [this](const cell::CycleOutcome& outcome) { onCycleDone(outcome); };
+  if (const auto timeout = notifier_.watchdogTimeout()) {
+    // Ping at a quarter of the timeout: one late cycle-loop pass must not trip it.
+    hooks.watchdog_interval =
+        std::max(std::chrono::milliseconds(1),
+                 std::chrono::duration_cast<std::chrono::milliseconds>(*timeout / 4));
+  }
+  controller_ = std::make_unique<cell::CellController>(*bank_, *cycle_, std::move(hooks));
+}
+
+CellService::~CellService() {
+  stop();
+}
+
+void CellService::start() {
+  server_->start();
+  controller_->start();
+  log_.notice("serving Modbus/TCP on " + config_.modbus.bind + ":" + std::to_string(port()) + " (" +
+              std::string(cell::valueEncodingName(config_.modbus.value_encoding)) + ", " +
+              std::string(cell::wordOrderName(config_.modbus.float_word_order)) + ", " +
+              std::string(geometry::conventionName(config_.modbus.pose_convention)) + ")");
+}
+
+void CellService::stop() {
+  if (stopped_) return;
+  stopped_ = true;
+  // The cycle first, so its last result is published while the PLC can still read it.
+  if (controller_) controller_->stop();
+  if (server_) server_->stop();
+}
+
+void CellService::onCycleDone(const cell::CycleOutcome& outcome) {
+  const bool ok = outcome.result.code == cell::ResultCode::kSuccess;
+  log_.log(ok ? LogLevel::kInfo : LogLevel::kWarning,
+           describeOutcome(outcome, config_.modbus.pose_convention));
+  // On the simulated cell, say what the scene really was, so a log reader can compare.
+  if (const auto* sim = dynamic_cast<const camera::SimCamera*>(camera_.get())) {
+    const auto truth = sim->lastTruth();
+    const std::optional<geometry::Transform> base_T_camera =
+        config_.sim_base_T_camera
+            ? config_.sim_base_T_camera
+            : (config_.calibration ? std::optional(config_.calibration->base_T_camera)
+                                   : std::nullopt);
+    if (ok && truth && base_T_camera) {
+      for (const auto& job : config_.jobs) {
+        if (job.id != outcome.result.job) continue;
+        const geometry::Transform base_T_flange =
+            *base_T_camera * truth->camera_T_target * job.work_T_flange;
+        log_.info(
+            "  sim truth (frame " + std::to_string(truth->frame_counter) + ", pose " +
+            std::to_string(truth->pose_index) +
+            "): " + poseText(base_T_flange, config_.modbus.pose_convention) + "; error " +
+            fixed(geometry::translationDistance(base_T_flange, outcome.result.base_T_flange), 4) +
+            " mm " +
+            fixed(geometry::rotationAngleDeg(base_T_flange, outcome.result.base_T_flange), 4) +
+            " deg");
+      }
+    }
+  }
+}
+
+}  // namespace pickcell::service

@@ -1,0 +1,329 @@
+#include "service/daemon_config.hpp"
+
+#include <arpa/inet.h>
+
+#include <cmath>
+#include <set>
+#include <stdexcept>
+
+#include <yaml-cpp/yaml.h>
+
+#include "calibration/calibration_file.hpp"
+#include "io/errors.hpp"
+#include "vision/target.hpp"
+#include "io/yaml_read.hpp"
+
+namespace pickcell::service {
+namespace {
+
+namespace fs = std::filesystem;
+using io::yaml_read::MapReader;
+using io::yaml_read::numberText;
+
+fs::path resolve(const fs::path& base, const std::string& text) {
+  const fs::path p(text);
+  return p.is_absolute() || base.empty() ? p : base / p;
+}
+
+int intIn(const MapReader& map, std::string_view key, int fallback, int lo, int hi) {
+  const int v = map.optionalInteger(key).value_or(fallback);
+  if (v < lo || v > hi) {
+    map.fail(key, "is " + std::to_string(v) + ", expected " + std::to_string(lo) + ".." +
+                      std::to_string(hi));
+  }
+  return v;
+}
+
+// A transform: {x, y, z, roll, pitch, yaw} or {matrix: [16]}; never both.
+geometry::Transform parseTransform(const MapReader& parent, std::string_view key) {
+  return io::yaml_read::readTransform(parent.map(key));
+}
+
+Eigen::Vector3d vector3(const MapReader& map, std::string_view key) {
+  const std::vector<double> v = map.numbers(key, 3);
+  return {v[0], v[1], v[2]};
+}
+
+bool validIpv4(const std::string& text) {
+  in_addr addr{};
+  return ::inet_pton(AF_INET, text.c_str(), &addr) == 1;
+}
+
+bool validClient(const std::string& text) {
+  const std::size_t slash = text.find('/');
+  if (slash == std::string::npos) return validIpv4(text);
+  const std::string prefix = text.substr(slash + 1);
+  if (prefix.empty() || prefix.size() > 2 ||
+      prefix.find_first_not_of("0123456789") != std::string::npos) {
+    return false;
+  }
+  return validIpv4(text.substr(0, slash)) && std::stoi(prefix) <= 32;
+}
+
+ModbusSettings parseModbus(const MapReader& map) {
+  map.allowOnly({"bind", "port", "allowed_clients", "max_clients", "idle_timeout_ms",
+                 "float_word_order", "value_encoding", "pose_convention", "heartbeat_period_ms"});
+  ModbusSettings m;
+  m.bind = map.optionalText("bind").value_or(m.bind);
+  if (!validIpv4(m.bind)) {
+    map.fail("bind", "is '" + m.bind + "', expected an IPv4 address (e.g. 0.0.0.0 or 127.0.0.1)");
+  }
+  m.port = static_cast<std::uint16_t>(intIn(map, "port", m.port, 0, 65535));
+  if (map.has("allowed_clients")) {
+    const YAML::Node list = map.get("allowed_clients");
+    if (!list.IsSequence()) {
+      map.fail("allowed_clients", "expected a list of IPv4 addresses or a.b.c.d/n networks");
+    }
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string key = map.path("allowed_clients") + "[" + std::to_string(i) + "]";
+      const std::string text = io::yaml_read::toText(list[i], map.file(), key);
+      if (!validClient(text)) {
+        throw InputError(map.file(), io::yaml_read::lineOf(list[i]), key,
+                         "is '" + text + "', expected an IPv4 address or a.b.c.d/n (n 0..32)");
+      }
+      m.allowed_clients.push_back(text);
+    }
+  }
+  m.max_clients = intIn(map, "max_clients", m.max_clients, 1, 64);
+  m.idle_timeout_ms = intIn(map, "idle_timeout_ms", m.idle_timeout_ms, 0, 86400000);
+  const cell::RegisterMapOptions options = cell::parseRegisterMapOptions(map);
+  m.float_word_order = options.word_order;
+  m.value_encoding = options.encoding;
+  m.pose_convention = options.pose_convention;
+  m.heartbeat_period_ms = options.heartbeat_period_ms;
+  return m;
+}
+
+cell::Job parseJob(const MapReader& map, const fs::path& base) {
+  map.allowOnly({"id", "name", "target", "target_file", "work_T_flange"});
+  cell::Job job;
+  job.id = static_cast<std::uint16_t>(intIn(map, "id", 0, 0, 65535));
+  if (!map.has("id")) map.fail("id", "is missing (the value the PLC writes to `job`, 0..65535)");
+  job.name = map.optionalText("name").value_or("job " + std::to_string(job.id));
+  if (map.has("target") == map.has("target_file")) {
+    map.fail("target", "give exactly one of 'target' (the keys of target.yaml) or 'target_file'");
+  }
+  if (map.has("target")) {
+    job.target = vision::parseTarget(map.get("target"), map.file(), map.path("target"));
+  } else {
+    const fs::path path = resolve(base, map.text("target_file"));
+    try {
+      job.target = vision::loadTargetFile(path.string());
+    } catch (const InputError& e) {
+      // Name the key that points at the file, keeping the file's own message.
+      map.fail("target_file", std::string("the target file is not usable: ") + e.what());
+    }
+  }
+  if (!map.has("work_T_flange")) {
+    map.fail("work_T_flange", "is missing (the grasp: flange pose in the work target frame)");
+  }
+  job.work_T_flange = parseTransform(map, "work_T_flange");
+  return job;
+}
+
+cell::Workspace parseWorkspace(const MapReader& map) {
+  map.allowOnly({"min", "max", "max_tilt_deg", "tool_down"});
+  cell::Workspace w;
+  if (map.has("min")) w.min_mm = vector3(map, "min");
+  if (map.has("max")) w.max_mm = vector3(map, "max");
+  for (int i = 0; i < 3; ++i) {
+    if (!(w.min_mm[i] < w.max_mm[i])) {
+      map.fail("max", "must be greater than 'min' on every axis (axis " + std::string(1, "xyz"[i]) +
+                          ": min " + numberText(w.min_mm[i]) + ", max " + numberText(w.max_mm[i]) +
+                          ")");
+    }
+  }
+  w.max_tilt_deg = map.optionalNumber("max_tilt_deg").value_or(w.max_tilt_deg);
+  if (w.max_tilt_deg <= 0 || w.max_tilt_deg > 180) {
+    map.fail("max_tilt_deg", "is " + numberText(w.max_tilt_deg) + ", expected 0 < deg <= 180");
+  }
+  if (map.has("tool_down")) {
+    w.tool_down = vector3(map, "tool_down");
+    if (w.tool_down.norm() < 1e-9)
+      map.fail("tool_down", "is the zero vector, expected a direction");
+    w.tool_down.normalize();
+  }
+  return w;
+}
+
+CycleSettings parseCycle(const MapReader& map) {
+  map.allowOnly({"grab_timeout_ms", "max_reprojection_rms_px"});
+  CycleSettings c;
+  c.grab_timeout_ms = intIn(map, "grab_timeout_ms", c.grab_timeout_ms, 1, 60000);
+  c.max_reprojection_rms_px =
+      map.optionalNumber("max_reprojection_rms_px").value_or(c.max_reprojection_rms_px);
+  if (c.max_reprojection_rms_px <= 0) {
+    map.fail("max_reprojection_rms_px",
+             "is " + numberText(c.max_reprojection_rms_px) + ", expected > 0 (pixels)");
+  }
+  return c;
+}
+
+LogLevel parseLog(const MapReader& map) {
+  map.allowOnly({"level"});
+  const std::string text = map.optionalText("level").value_or("info");
+  for (LogLevel level : {LogLevel::kError, LogLevel::kWarning, LogLevel::kNotice, LogLevel::kInfo,
+                         LogLevel::kDebug}) {
+    if (logLevelName(level) == text) return level;
+  }
+  map.fail("level", "is '" + text + "', expected error, warning, notice, info or debug");
+}
+
+cell::CellCalibration readCalibration(const MapReader& map, const fs::path& path) {
+  calibration::CalibrationRecord record;
+  try {
+    record = calibration::readCalibrationFile(path);
+  } catch (const InputError& e) {
+    // Keep the calibration file's own location, and say which config key pointed at it.
+    throw InputError(map.file(), io::yaml_read::lineOf(map.get("calibration")), "calibration",
+                     std::string("the calibration file is not usable: ") + e.what());
+  }
+  if (record.mount != calibration::Mount::kEyeToHand) {
+    map.fail("calibration", "'" + path.string() +
+                                "' is an eye_in_hand calibration; the cell needs eye_to_hand "
+                                "(fixed camera, base_T_camera)");
+  }
+  cell::CellCalibration c;
+  c.camera = record.camera;
+  c.base_T_camera = record.robot_T_camera;
+  return c;
+}
+
+}  // namespace
+
+std::string_view logLevelName(LogLevel level) {
+  switch (level) {
+    case LogLevel::kError:
+      return "error";
+    case LogLevel::kWarning:
+      return "warning";
+    case LogLevel::kNotice:
+      return "notice";
+    case LogLevel::kInfo:
+      return "info";
+    case LogLevel::kDebug:
+      return "debug";
+  }
+  return "info";
+}
+
+DaemonConfig parseDaemonConfig(const YAML::Node& root, const std::string& file,
+                               const fs::path& base_dir) {
+  const MapReader map(root, file, "");
+  map.allowOnly({"camera", "calibration", "modbus", "jobs", "workspace", "cycle", "log"});
+  DaemonConfig config;
+  config.file = file;
+  if (!map.has("camera"))
+    map.fail("camera", "is missing (the camera section: driver and its keys)");
+  config.camera = camera::parseCameraConfig(map.get("camera"), file, "camera", base_dir);
+  if (config.camera.driver == camera::DriverKind::kSim) {
+    const YAML::Node sim = map.get("camera")["sim"];
+    if (sim.IsMap() && sim["base_T_camera"].IsDefined()) {
+      config.sim_base_T_camera =
+          parseTransform(MapReader(sim, file, "camera.sim"), "base_T_camera");
+    }
+  }
+  if (map.has("calibration")) {
+    config.calibration_file = resolve(base_dir, map.text("calibration"));
+    config.calibration = readCalibration(map, *config.calibration_file);
+  }
+  if (map.has("modbus")) config.modbus = parseModbus(map.map("modbus"));
+
+  if (!map.has("jobs")) map.fail("jobs", "is missing (a list of jobs: id, target, work_T_flange)");
+  const YAML::Node jobs = map.get("jobs");
+  if (!jobs.IsSequence() || jobs.size() == 0) {
+    map.fail("jobs", "expected a non-empty list of jobs {id, name, target, work_T_flange}");
+  }
+  std::set<std::uint16_t> ids;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    const MapReader job_map(jobs[i], file, "jobs[" + std::to_string(i) + "]");
+    cell::Job job = parseJob(job_map, base_dir);
+    if (!ids.insert(job.id).second) {
+      job_map.fail("id", "is " + std::to_string(job.id) + ", which an earlier job already uses");
+    }
+    config.jobs.push_back(std::move(job));
+  }
+  if (map.has("workspace")) config.workspace = parseWorkspace(map.map("workspace"));
+  if (map.has("cycle")) config.cycle = parseCycle(map.map("cycle"));
+  if (map.has("log")) config.log_level = parseLog(map.map("log"));
+
+  // The calibration must be of this camera's image size, or every pixel would be misread.
+  if (config.calibration) {
+    const auto& cam = config.calibration->camera;
+    int width = 0;
+    int height = 0;
+    if (config.camera.driver == camera::DriverKind::kSim) {
+      width = config.camera.sim.intrinsics.width;
+      height = config.camera.sim.intrinsics.height;
+    } else if (config.camera.driver == camera::DriverKind::kV4l2) {
+      width = config.camera.v4l2.width;
+      height = config.camera.v4l2.height;
+    }
+    if (width > 0 && (width != cam.width || height != cam.height)) {
+      map.fail("calibration", "is for " + std::to_string(cam.width) + "x" +
+                                  std::to_string(cam.height) + " images, but the camera delivers " +
+                                  std::to_string(width) + "x" + std::to_string(height));
+    }
+  }
+  return config;
+}
+
+DaemonConfig loadDaemonConfig(const fs::path& path) {
+  std::error_code ec;
+  const fs::path absolute = fs::absolute(path, ec);
+  const fs::path file = ec ? path : absolute.lexically_normal();
+  const YAML::Node root =
+      io::yaml_read::loadFile(file.string(), "the pickcelld configuration (YAML)");
+  return parseDaemonConfig(root, file.string(), file.parent_path());
+}
+
+cell::RegisterMapOptions registerMapOptions(const DaemonConfig& config) {
+  cell::RegisterMapOptions o;
+  o.encoding = config.modbus.value_encoding;
+  o.word_order = config.modbus.float_word_order;
+  o.pose_convention = config.modbus.pose_convention;
+  o.heartbeat_period_ms = static_cast<std::uint16_t>(config.modbus.heartbeat_period_ms);
+  return o;
+}
+
+drivers::ModbusServerConfig modbusServerConfig(const DaemonConfig& config) {
+  drivers::ModbusServerConfig s;
+  s.bind_address = config.modbus.bind;
+  s.port = config.modbus.port;
+  s.allowed_clients = config.modbus.allowed_clients;
+  s.max_clients = config.modbus.max_clients;
+  s.idle_timeout = std::chrono::milliseconds(config.modbus.idle_timeout_ms);
+  s.float_word_order = config.modbus.float_word_order;
+  s.value_encoding = config.modbus.value_encoding;
+  return s;
+}
+
+cell::PickCycleConfig pickCycleConfig(const DaemonConfig& config) {
+  cell::PickCycleConfig c;
+  c.jobs = config.jobs;
+  c.workspace = config.workspace;
+  c.calibration = config.calibration;
+  c.grab_timeout = std::chrono::milliseconds(config.cycle.grab_timeout_ms);
+  c.max_reprojection_rms_px = config.cycle.max_reprojection_rms_px;
+  return c;
+}
+
+std::vector<geometry::Transform> simulatedSetpoints(const DaemonConfig& config,
+                                                    std::uint16_t job_id) {
+  std::vector<geometry::Transform> truth;
+  if (config.camera.driver != camera::DriverKind::kSim) return truth;
+  const cell::Job* job = nullptr;
+  for (const auto& j : config.jobs) {
+    if (j.id == job_id) job = &j;
+  }
+  if (job == nullptr) return truth;
+  std::optional<geometry::Transform> base_T_camera = config.sim_base_T_camera;
+  if (!base_T_camera && config.calibration) base_T_camera = config.calibration->base_T_camera;
+  if (!base_T_camera) return truth;
+  for (const auto& camera_T_target : config.camera.sim.camera_T_targets) {
+    truth.push_back(*base_T_camera * camera_T_target * job->work_T_flange);
+  }
+  return truth;
+}
+
+}  // namespace pickcell::service

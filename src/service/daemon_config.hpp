@@ -1,0 +1,99 @@
+// pickcelld's configuration: one YAML file, read into one validated struct at start-up.
+//
+// Every key has a default here (or is marked required); the full reference with meanings is in
+// README.md, "Configuration". Validation is strict: an unknown key, a wrong type, a missing file
+// or an impossible value throws pickcell::InputError naming the file, line and key path, and the
+// service does not start (exit code kExitConfig).
+//
+// Transforms are written either as {x, y, z, roll, pitch, yaw} (xyz_mm_rpy_deg: mm, degrees,
+// R = Rz(yaw) Ry(pitch) Rx(roll); the angles default to 0) or as {matrix: [16 numbers]}
+// (row-major 4x4, translation in mm).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "camera/camera_config.hpp"
+#include "cell/pick_cycle.hpp"
+#include "cell/register_map.hpp"
+#include "cell/word_codec.hpp"
+#include "geometry/pose_convention.hpp"
+#include "geometry/transform.hpp"
+#include "modbus/modbus_server.hpp"
+
+namespace YAML {
+class Node;
+}
+
+namespace pickcell::service {
+
+/// Exit codes of pickcelld (also in README.md and the unit's RestartPreventExitStatus).
+constexpr int kDaemonExitOk = 0;       ///< stopped by SIGTERM / SIGINT after a clean shutdown
+constexpr int kDaemonExitFailure = 1;  ///< runtime failure: camera or port not available, crash
+constexpr int kDaemonExitConfig = 2;   ///< usage or configuration error: fix the file, no restart
+
+enum class LogLevel { kError = 3, kWarning = 4, kNotice = 5, kInfo = 6, kDebug = 7 };
+
+/// `modbus:` - the PLC interface.
+struct ModbusSettings {
+  std::string bind = "127.0.0.1";  ///< IPv4 address to listen on; 0.0.0.0 = every interface
+  std::uint16_t port = 1502;       ///< 502 on a cell (needs CAP_NET_BIND_SERVICE); 0 = any free
+  std::vector<std::string> allowed_clients;  ///< "a.b.c.d" or "a.b.c.d/n"; empty = any client
+  int max_clients = 4;                       ///< 1..64 simultaneous connections
+  int idle_timeout_ms = 60000;               ///< close silent connections; 0 = never
+  cell::WordOrder float_word_order = cell::WordOrder::kAbcd;           ///< ABCD | CDAB
+  cell::ValueEncoding value_encoding = cell::ValueEncoding::kFloat32;  ///< float32 | scaled_int32
+  /// Convention of robot_* and setpoint_*: xyz_mm_rpy_deg | xyz_m_rotvec_rad | xyz_m_thetau.
+  geometry::PoseConvention pose_convention = geometry::PoseConvention::kXyzMmRpyDeg;
+  int heartbeat_period_ms = 100;  ///< 1..65535
+};
+
+/// `cycle:` - the pick cycle's limits.
+struct CycleSettings {
+  int grab_timeout_ms = 2000;            ///< 1..60000
+  double max_reprojection_rms_px = 1.0;  ///< > 0; a worse PnP fit answers poor_detection
+};
+
+struct DaemonConfig {
+  std::filesystem::path file;   ///< the configuration file read (absolute)
+  camera::CameraConfig camera;  ///< `camera:` (required), see README.md, "Cameras"
+  /// `calibration:` path of the file `pickcell calibrate` writes, relative to the configuration
+  /// file's directory. Absent: no calibration, every pick answers calibration_missing.
+  std::optional<std::filesystem::path> calibration_file;
+  std::optional<cell::CellCalibration> calibration;  ///< read from calibration_file
+  ModbusSettings modbus;
+  std::vector<cell::Job> jobs;  ///< `jobs:` (required, at least one, unique ids)
+  cell::Workspace workspace;    ///< `workspace:`
+  CycleSettings cycle;
+  LogLevel log_level = LogLevel::kInfo;  ///< `log.level`: error|warning|notice|info|debug
+  /// `camera.sim.base_T_camera` when the sim camera is given in the base frame: where the
+  /// simulated camera really is (the scene's truth, for the simulated PLC and the tests).
+  std::optional<geometry::Transform> sim_base_T_camera;
+};
+
+/// Parses the configuration from a YAML document. Relative paths are resolved against `base_dir`.
+/// Reads the calibration file and target files it names. Throws pickcell::InputError.
+DaemonConfig parseDaemonConfig(const YAML::Node& root, const std::string& file,
+                               const std::filesystem::path& base_dir);
+
+/// Reads and validates a configuration file. Throws pickcell::InputError.
+DaemonConfig loadDaemonConfig(const std::filesystem::path& path);
+
+/// The pieces for the components.
+cell::RegisterMapOptions registerMapOptions(const DaemonConfig& config);
+drivers::ModbusServerConfig modbusServerConfig(const DaemonConfig& config);
+cell::PickCycleConfig pickCycleConfig(const DaemonConfig& config);
+
+/// Ground truth of a `sim` camera cell: the flange setpoint each simulated frame should produce,
+/// base_T_camera * camera_T_target[k] * work_T_flange, for the job with `job_id`, one per sim
+/// pose (in the order the camera shows them). base_T_camera is sim_base_T_camera, else the
+/// calibration's. Empty when the camera is not `sim`, there is no such job or no base_T_camera.
+std::vector<geometry::Transform> simulatedSetpoints(const DaemonConfig& config,
+                                                    std::uint16_t job_id);
+
+std::string_view logLevelName(LogLevel level);
+
+}  // namespace pickcell::service

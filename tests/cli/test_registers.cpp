@@ -1,0 +1,62 @@
+// `pickcell registers`: the register map in CSV and Markdown, shaped by a configuration's
+// modbus keys, and refusing bad formats and bad keys with the key path.
+#include <gtest/gtest.h>
+
+#include <sstream>
+#include <string>
+
+#include "cli/commands.hpp"
+#include "support/temp_dir.hpp"
+
+namespace pickcell::cli {
+namespace {
+
+using pickcell::testing::TempDir;
+
+// A valid configuration besides the modbus keys the tests append.
+std::string minimalConfig() {
+  return R"(camera:
+  driver: sim
+  sim:
+    camera: {width: 640, height: 480, fx: 800, fy: 800, cx: 320, cy: 240, calibrated: true}
+    target: {type: circles_asymmetric, rows: 5, cols: 4, spacing_mm: 15, diameter_mm: 8}
+    camera_T_target: {x: -50, y: -30, z: 600}
+jobs:
+  - id: 1
+    target: {type: circles_asymmetric, rows: 5, cols: 4, spacing_mm: 15, diameter_mm: 8}
+    work_T_flange: {x: 0, y: 0, z: -100}
+)";
+}
+
+TEST(RegistersCommand, PrintsTheMapWithTheConfiguredFormat) {
+  std::ostringstream out;
+  std::ostringstream err;
+  const Console console{out, err, false};
+  ASSERT_EQ(run({"registers"}, console), 0) << err.str();
+  EXPECT_NE(out.str().find("setpoint_x"), std::string::npos) << out.str();
+  EXPECT_NE(out.str().find("camera_fault"), std::string::npos) << out.str();
+
+  TempDir dir;
+  dir.write("pickcelld.yaml", minimalConfig() +
+                                  "modbus: {pose_convention: xyz_m_rotvec_rad, value_encoding: "
+                                  "scaled_int32}\n");
+  std::ostringstream md;
+  const Console md_console{md, err, false};
+  ASSERT_EQ(run({"registers", "--format", "md", "--config", (dir / "pickcelld.yaml").string()},
+                md_console),
+            0)
+      << err.str();
+  EXPECT_NE(md.str().find("| "), std::string::npos);
+  EXPECT_NE(md.str().find("setpoint_rx"), std::string::npos) << md.str();
+  EXPECT_EQ(md.str().find("setpoint_roll"), std::string::npos);
+
+  std::ostringstream bad;
+  const Console bad_console{bad, err, false};
+  EXPECT_EQ(run({"registers", "--format", "xml"}, bad_console), 2);
+  dir.write("bad.yaml", minimalConfig() + "modbus: {float_word_order: BADC}\n");
+  EXPECT_EQ(run({"registers", "--config", (dir / "bad.yaml").string()}, bad_console), 2);
+  EXPECT_NE(err.str().find("modbus.float_word_order"), std::string::npos) << err.str();
+}
+
+}  // namespace
+}  // namespace pickcell::cli
