@@ -22,17 +22,6 @@ std::size_t valueCount(PoseConvention c) {
   }
 }
 
-Vector3 rotationVector(const Matrix3& r) {
-  const Eigen::AngleAxisd aa(r);
-  return aa.axis() * aa.angle();
-}
-
-Matrix3 fromRotationVector(const Vector3& v) {
-  const double angle = v.norm();
-  if (angle < 1e-15) return Matrix3::Identity();
-  return Eigen::AngleAxisd(angle, v / angle).toRotationMatrix();
-}
-
 double wrapDeg(double deg) {
   double w = std::remainder(deg, 360.0);
   if (w <= -180.0) w += 360.0;

@@ -58,4 +58,15 @@ double translationDistance(const Transform& a, const Transform& b) {
   return (a.translation() - b.translation()).norm();
 }
 
+Vector3 rotationVector(const Matrix3& rotation) {
+  const Eigen::AngleAxisd angle_axis(rotation);
+  return angle_axis.axis() * angle_axis.angle();
+}
+
+Matrix3 fromRotationVector(const Vector3& rotation_vector) {
+  const double angle = rotation_vector.norm();
+  if (angle < 1e-15) return Matrix3::Identity();
+  return Eigen::AngleAxisd(angle, rotation_vector / angle).toRotationMatrix();
+}
+
 }  // namespace pickcell::geometry

@@ -30,6 +30,11 @@ Transform transformFromMatrix(const Matrix4& m, double tolerance = 1e-6);
 /// Re-orthonormalises the rotation block (nearest rotation by SVD); for matrices read from text.
 Transform orthonormalised(const Matrix4& m);
 
+/// Rotation vector (axis times angle, radians; Rodrigues) of a rotation matrix, angle in [0, pi].
+Vector3 rotationVector(const Matrix3& rotation);
+/// The rotation matrix of a rotation vector (axis times angle, radians); identity for |v| ~ 0.
+Matrix3 fromRotationVector(const Vector3& rotation_vector);
+
 /// Angle of the rotation between two transforms, in degrees.
 double rotationAngleDeg(const Transform& a, const Transform& b);
 
