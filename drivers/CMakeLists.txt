@@ -2,7 +2,7 @@
 # only: the programs' mains live in src/app.
 
 # Modbus/TCP server for the PLC. Every libmodbus call of the product lives in this library.
-add_library(pickcell_modbus STATIC modbus/modbus_server.cpp)
+add_library(pickcell_modbus STATIC modbus/modbus_server.cpp modbus/client_rule.cpp)
 target_include_directories(pickcell_modbus PUBLIC ${PROJECT_SOURCE_DIR}/drivers
   ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(pickcell_modbus PUBLIC pickcell_cell Threads::Threads

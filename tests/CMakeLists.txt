@@ -22,13 +22,14 @@ function(pickcell_test_module name dir)
     GTest::gtest_main pickcell_warnings)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
-    PICKCELL_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    PICKCELL_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     PICKCELL_BINARY="$<TARGET_FILE:pickcell>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ${arg_PROPERTIES})
 endfunction()
 
 pickcell_test_module(test_geometry geometry pickcell_geometry)
+pickcell_test_module(test_io io pickcell_io)
 pickcell_test_module(test_vision vision pickcell_vision pickcell_sim)
 pickcell_test_module(test_sim sim pickcell_sim)
 pickcell_test_module(test_calibration calibration pickcell_calibration pickcell_sim)
@@ -53,3 +54,10 @@ if(PICKCELL_BUILD_BENCHMARKS)
   add_subdirectory(benchmark)
 endif()
 add_subdirectory(integration)
+
+# The layout rules (README, "Development"): includes run one way; no file over 600 lines and no
+# function over 80 lines in src/ and drivers/. The self-test shows the checker sees violations.
+add_test(NAME layout.SelfTest COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/layout/check_layout.py
+  --self-test)
+add_test(NAME layout.Rules COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/layout/check_layout.py
+  ${PROJECT_SOURCE_DIR})

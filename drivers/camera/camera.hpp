@@ -5,12 +5,16 @@
 #pragma once
 
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 
 #include <opencv2/core/mat.hpp>
+
+#include "geometry/transform.hpp"
 
 namespace pickcell::camera {
 
@@ -24,6 +28,13 @@ enum class GrabStatus {
 /// "ok", "timeout", "disconnected", "error".
 std::string_view grabStatusName(GrabStatus status);
 
+/// What a simulated frame really shows, so results can be compared with the scene.
+struct SimulatedTruth {
+  std::size_t pose_index = 0;  ///< which nominal pose (the `sim` section's camera_T_targets index)
+  /// The target in the camera, jitter included (mm).
+  geometry::Transform camera_T_target = geometry::Transform::Identity();
+};
+
 struct GrabResult {
   GrabStatus status = GrabStatus::kError;
   std::string message;  ///< why, when status != kOk (names the file, device or feature)
@@ -35,6 +46,9 @@ struct GrabResult {
   std::uint64_t frame_counter = 0;
   /// The device's own frame number (GigE Vision block id), 0 if none (file, sim, v4l2).
   std::uint64_t device_frame_id = 0;
+  /// The scene's truth of this frame: set by the `sim` driver (and passed on by wrappers such as
+  /// ReconnectingCamera), nullopt from real cameras and when status != kOk.
+  std::optional<SimulatedTruth> simulated_truth;
 
   bool ok() const { return status == GrabStatus::kOk; }
 };

@@ -16,8 +16,8 @@
 #include <vector>
 
 #include "geometry/transform.hpp"
+#include "sim/sim_scene.hpp"
 #include "vision/camera_model.hpp"
-#include "sim/render.hpp"
 #include "vision/target.hpp"
 
 namespace YAML {
@@ -40,26 +40,23 @@ struct FileCameraConfig {
   bool loop = true;  ///< directory only: wrap around after the last image (else: error status)
 };
 
-/// Per-grab random displacement of the target in its own plane, uniform in [-a, +a]: x and y by
-/// `translation_mm`, rotation about the target's z axis by `rotation_deg`. Models parts that lie
-/// at a different place on every pick. Applied as camera_T_target = nominal * delta.
-struct SimJitter {
-  double translation_mm = 0;
-  double rotation_deg = 0;
-};
+/// Per-grab random displacement of the target in its own plane (sim::SimJitter: x and y within
+/// +-translation_mm, rotation about the target's z axis within +-rotation_deg). YAML:
+/// `jitter: {translation_mm, rotation_deg}`, both >= 0, default none.
+using SimJitter = sim::SimJitter;
 
-/// `sim`: renders the target through sim::renderTarget, with known truth.
-struct SimCameraConfig {
-  vision::CameraIntrinsics intrinsics;  ///< required (inline camera.yaml keys or `camera_file`)
-  vision::TargetSpec target;            ///< required (inline target.yaml keys or `target_file`)
-  /// Nominal poses of the target in the camera (mm), used in turn, one per grab (wrapping).
-  /// YAML: `camera_T_target` (one pose) or `camera_T_targets` (list), or `base_T_camera` with
-  /// `base_T_target` / `base_T_targets`; a pose is {x, y, z (mm), roll, pitch, yaw (deg)}.
-  std::vector<geometry::Transform> camera_T_targets;
-  SimJitter jitter;              ///< default: none
-  sim::RenderOptions render;  ///< `blur_sigma_px` 0.6, `noise_sigma` 2.0 (renderer defaults)
-  std::uint64_t seed = 1;        ///< noise and jitter; the same seed gives the same frames
-};
+/// `sim`: renders the target through sim::SimScene, with known truth; the configuration is the
+/// scene's (sim::SimSceneConfig). YAML keys of the `sim` section:
+///   intrinsics        `camera` (inline camera.yaml keys) or `camera_file`; required
+///   target            `target` (inline target.yaml keys) or `target_file`; required
+///   camera_T_targets  nominal poses of the target in the camera (mm), used in turn, one per grab
+///                     (wrapping): `camera_T_target` (one pose) or `camera_T_targets` (list), or
+///                     `base_T_camera` with `base_T_target` / `base_T_targets`; a pose is
+///                     {x, y, z (mm), roll, pitch, yaw (deg)}
+///   jitter            `jitter` (above); default none
+///   render            `blur_sigma_px` 0.6, `noise_sigma` 2.0 (renderer defaults)
+///   seed              `seed` 1: noise and jitter; the same seed gives the same frames
+using SimCameraConfig = sim::SimSceneConfig;
 
 enum class TriggerMode { kSoftware, kFreeRun };
 

@@ -30,7 +30,8 @@ class ReconnectingCamera : public Camera {
   /// the lost camera's release) unless a reopen attempt is due, in which case it tries (and grabs
   /// on success). Attempt k after a loss happens no earlier than
   /// min(initial * multiplier^(k-1), max) after attempt k-1 (attempt 0 = the loss).
-  /// frame_counter is renumbered so it keeps increasing across reopens.
+  /// frame_counter is renumbered so it keeps increasing across reopens; the rest of the inner
+  /// camera's result (image, timestamp, device_frame_id, simulated_truth) is passed on as is.
   GrabResult grab(std::chrono::milliseconds timeout) override;
   /// The inner camera's info; the last known one while disconnected.
   CameraInfo info() const override;

@@ -15,8 +15,11 @@
 #include <cerrno>
 #include <cstring>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <thread>
+
+#include "modbus/client_rule.hpp"
 
 namespace pickcell::drivers {
 namespace {
@@ -39,34 +42,16 @@ std::string errnoText(int err) {
   return std::strerror(err);
 }
 
-struct AllowedNet {
-  std::uint32_t address = 0;  // host byte order
-  std::uint32_t mask = 0;
-};
-
-AllowedNet parseAllowed(const std::string& text) {
-  const auto fail = [&](const std::string& why) -> AllowedNet {
+// An `allowed_clients` entry, or ModbusServerError naming it and what is wrong.
+ClientRule allowedClient(const std::string& text) {
+  std::string why;
+  const std::optional<ClientRule> rule = parseClientRule(text, &why);
+  if (!rule) {
     throw ModbusServerError(
         "", 0, "modbus.allowed_clients",
         "'" + text + "' " + why + "; expected an IPv4 address a.b.c.d or a.b.c.d/prefix");
-  };
-  std::string host = text;
-  int prefix = 32;
-  if (const auto slash = text.find('/'); slash != std::string::npos) {
-    host = text.substr(0, slash);
-    const std::string len = text.substr(slash + 1);
-    if (len.empty() || len.size() > 2 || len.find_first_not_of("0123456789") != std::string::npos) {
-      return fail("has a bad prefix length");
-    }
-    prefix = std::stoi(len);
-    if (prefix > 32) return fail("has a prefix length above 32");
   }
-  in_addr addr{};
-  if (inet_pton(AF_INET, host.c_str(), &addr) != 1) return fail("is not an IPv4 address");
-  AllowedNet net;
-  net.mask = prefix == 0 ? 0 : ~std::uint32_t{0} << (32 - prefix);
-  net.address = ntohl(addr.s_addr) & net.mask;
-  return net;
+  return *rule;
 }
 
 std::string peerText(const sockaddr_in& peer) {
@@ -87,7 +72,7 @@ struct Client {
 struct ModbusServer::Impl {
   ModbusServerConfig config;
   cell::RegisterBank& bank;
-  std::vector<AllowedNet> allowed;
+  std::vector<ClientRule> allowed;
   modbus_t* ctx = nullptr;
   modbus_mapping_t* mapping = nullptr;
   int listen_fd = -1;
@@ -147,7 +132,7 @@ struct ModbusServer::Impl {
           "", 0, "modbus.max_clients",
           "max_clients is " + std::to_string(config.max_clients) + "; expected at least 1");
     }
-    for (const auto& text : config.allowed_clients) allowed.push_back(parseAllowed(text));
+    for (const auto& text : config.allowed_clients) allowed.push_back(allowedClient(text));
     in_addr probe{};
     if (inet_pton(AF_INET, config.bind_address.c_str(), &probe) != 1) {
       throw ModbusServerError("", 0, "modbus.bind_address",
@@ -191,7 +176,7 @@ struct ModbusServer::Impl {
     if (allowed.empty()) return true;
     const std::uint32_t a = ntohl(peer.sin_addr.s_addr);
     return std::any_of(allowed.begin(), allowed.end(),
-                       [&](const AllowedNet& n) { return (a & n.mask) == n.address; });
+                       [&](const ClientRule& rule) { return rule.matches(a); });
   }
 
   void acceptPending() {

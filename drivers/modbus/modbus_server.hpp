@@ -32,8 +32,8 @@ struct ModbusServerConfig {
   /// TCP port. Default 1502 so no root is needed; use 502, the Modbus standard, on a cell.
   /// 0 picks a free port (tests); port() tells which.
   std::uint16_t port = 1502;
-  /// Client IPv4 addresses allowed to connect, each "a.b.c.d" or "a.b.c.d/prefix".
-  /// Empty (default) allows any client.
+  /// Client IPv4 addresses allowed to connect, each "a.b.c.d" or "a.b.c.d/prefix" (the form
+  /// parseClientRule in modbus/client_rule.hpp reads). Empty (default) allows any client.
   std::vector<std::string> allowed_clients;
   /// Simultaneous connections (default 4: PLC, HMI, a diagnostic tool, one spare); further
   /// connections are accepted and closed at once.

@@ -12,6 +12,7 @@
 #include <exception>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,74 +24,96 @@
 
 namespace {
 
-int run(int argc, char** argv) {
-  using namespace pickcell::camera;
+using namespace pickcell::camera;
+using Clock = std::chrono::steady_clock;
+
+struct Options {
   std::string config_path;
   int count = 10;
   std::filesystem::path save_dir;
   bool serve_fake = false;
+};
+
+double msSince(Clock::time_point start, Clock::time_point end = Clock::now()) {
+  return std::chrono::duration<double, std::milli>(end - start).count();
+}
+
+// False (usage printed) without a configuration file.
+bool parseOptions(int argc, char** argv, Options* o) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--save" && i + 1 < argc) {
-      save_dir = argv[++i];
+      o->save_dir = argv[++i];
     } else if (arg == "--serve-fake-gige") {
-      serve_fake = true;
-    } else if (config_path.empty()) {
-      config_path = arg;
+      o->serve_fake = true;
+    } else if (o->config_path.empty()) {
+      o->config_path = arg;
     } else {
-      count = std::max(1, std::atoi(arg.c_str()));
+      o->count = std::max(1, std::atoi(arg.c_str()));
     }
   }
-  if (config_path.empty()) {
+  if (o->config_path.empty()) {
     std::fprintf(stderr,
                  "usage: pickcell-camera-probe CONFIG.yaml [COUNT] [--save DIR] "
                  "[--serve-fake-gige]\n");
-    return 2;
+    return false;
   }
-  std::unique_ptr<FakeGigeServer> server;
-  if (serve_fake) server = std::make_unique<FakeGigeServer>();
+  return true;
+}
 
+// Opens the configured camera and prints what it is and how long opening took.
+std::unique_ptr<Camera> openCamera(const std::string& config_path) {
   const CameraConfig config = loadCameraConfigFile(config_path);
-  const auto open_start = std::chrono::steady_clock::now();
-  const std::unique_ptr<Camera> camera = makeCamera(config);
-  const double open_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - open_start)
-          .count();
+  const auto open_start = Clock::now();
+  std::unique_ptr<Camera> camera = makeCamera(config);
+  const double open_ms = msSince(open_start);
   const CameraInfo info = camera->info();
   std::printf("driver %s, device '%s', model '%s', %dx%d %s, exposure %.0f us, opened in %.1f ms\n",
               info.driver.c_str(), info.device.c_str(), info.model.c_str(), info.width, info.height,
               info.pixel_format.c_str(), info.exposure_us, open_ms);
-  if (!save_dir.empty()) std::filesystem::create_directories(save_dir);
+  return camera;
+}
+
+// Grab `index`: prints its status and timing, saves the frame with --save. Returns the grab time
+// (ms) of a good frame.
+std::optional<double> probeOnce(Camera& camera, int index, const std::filesystem::path& save_dir) {
+  const auto start = Clock::now();
+  const GrabResult r = camera.grab(std::chrono::milliseconds(2000));
+  const auto end = Clock::now();
+  const double ms = msSince(start, end);
+  const double age_ms = r.ok() ? msSince(r.timestamp, end) : 0;
+  std::printf("grab %3d: %-12s %7.2f ms  frame %llu  device id %llu  age %.2f ms %s\n", index,
+              std::string(grabStatusName(r.status)).c_str(), ms,
+              static_cast<unsigned long long>(r.frame_counter),
+              static_cast<unsigned long long>(r.device_frame_id), age_ms, r.message.c_str());
+  if (!r.ok()) return std::nullopt;
+  if (!save_dir.empty()) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%04d.png", index);
+    cv::imwrite((save_dir / name).string(), r.image);
+  }
+  return ms;
+}
+
+int run(int argc, char** argv) {
+  Options opt;
+  if (!parseOptions(argc, argv, &opt)) return 2;
+  std::unique_ptr<FakeGigeServer> server;
+  if (opt.serve_fake) server = std::make_unique<FakeGigeServer>();
+  const std::unique_ptr<Camera> camera = openCamera(opt.config_path);
+  if (!opt.save_dir.empty()) std::filesystem::create_directories(opt.save_dir);
 
   std::vector<double> times;
-  int ok = 0;
-  for (int i = 0; i < count; ++i) {
-    const auto start = std::chrono::steady_clock::now();
-    const GrabResult r = camera->grab(std::chrono::milliseconds(2000));
-    const auto end = std::chrono::steady_clock::now();
-    const double ms = std::chrono::duration<double, std::milli>(end - start).count();
-    const double age_ms =
-        r.ok() ? std::chrono::duration<double, std::milli>(end - r.timestamp).count() : 0;
-    std::printf("grab %3d: %-12s %7.2f ms  frame %llu  device id %llu  age %.2f ms %s\n", i,
-                std::string(grabStatusName(r.status)).c_str(), ms,
-                static_cast<unsigned long long>(r.frame_counter),
-                static_cast<unsigned long long>(r.device_frame_id), age_ms, r.message.c_str());
-    if (r.ok()) {
-      ++ok;
-      times.push_back(ms);
-      if (!save_dir.empty()) {
-        char name[32];
-        std::snprintf(name, sizeof name, "frame_%04d.png", i);
-        cv::imwrite((save_dir / name).string(), r.image);
-      }
-    }
+  for (int i = 0; i < opt.count; ++i) {
+    if (const std::optional<double> ms = probeOnce(*camera, i, opt.save_dir)) times.push_back(*ms);
   }
+  const int ok = static_cast<int>(times.size());
   if (!times.empty()) {
     std::sort(times.begin(), times.end());
-    std::printf("%d/%d ok; grab time min %.2f ms, median %.2f ms, max %.2f ms\n", ok, count,
+    std::printf("%d/%d ok; grab time min %.2f ms, median %.2f ms, max %.2f ms\n", ok, opt.count,
                 times.front(), times[times.size() / 2], times.back());
   }
-  return ok == count ? 0 : 1;
+  return ok == opt.count ? 0 : 1;
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // pickcell-synth: writes a synthetic cell's calibration and validation datasets with known truth.
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -72,6 +73,23 @@ double parseNumber(const std::string& option, const std::string& text, double mi
   return value;
 }
 
+std::uint64_t parseSeed(const std::string& text) {
+  if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos) {
+    throw UsageError("--seed expects a non-negative integer, got '" + text + "'");
+  }
+  try {
+    return std::stoull(text);
+  } catch (const std::exception&) {
+    throw UsageError("--seed expects an integer below 2^64, got '" + text + "'");
+  }
+}
+
+pickcell::geometry::Mount parseMount(const std::string& text) {
+  if (text == "eye_to_hand") return pickcell::geometry::Mount::kEyeToHand;
+  if (text == "eye_in_hand") return pickcell::geometry::Mount::kEyeInHand;
+  throw UsageError("--mount expects eye_to_hand or eye_in_hand, got '" + text + "'");
+}
+
 struct Arguments {
   std::string out;
   SceneConfig config;
@@ -106,15 +124,7 @@ Arguments parseArguments(int argc, char** argv) {
     } else if (option == "--validation") {
       c.validation_samples = static_cast<int>(parseInteger(option, value(), 0, 100000));
     } else if (option == "--seed") {
-      const std::string text = value();
-      if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos) {
-        throw UsageError("--seed expects a non-negative integer, got '" + text + "'");
-      }
-      try {
-        c.seed = std::stoull(text);
-      } catch (const std::exception&) {
-        throw UsageError("--seed expects an integer below 2^64, got '" + text + "'");
-      }
+      c.seed = parseSeed(value());
     } else if (option == "--outliers") {
       c.outliers = static_cast<int>(parseInteger(option, value(), 0, 100000));
     } else if (option == "--robot-noise-mm") {
@@ -133,14 +143,7 @@ Arguments parseArguments(int argc, char** argv) {
       if (inline_value) throw UsageError("--light-on-dark takes no value");
       c.render.light_on_dark = true;
     } else if (option == "--mount") {
-      const std::string m = value();
-      if (m == "eye_to_hand") {
-        c.mount = pickcell::geometry::Mount::kEyeToHand;
-      } else if (m == "eye_in_hand") {
-        c.mount = pickcell::geometry::Mount::kEyeInHand;
-      } else {
-        throw UsageError("--mount expects eye_to_hand or eye_in_hand, got '" + m + "'");
-      }
+      c.mount = parseMount(value());
     } else if (option == "--threads") {
       args.threads = static_cast<int>(parseInteger(option, value(), 0, 256));
     } else {

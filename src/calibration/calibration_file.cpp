@@ -1,19 +1,16 @@
 #include "calibration/calibration_file.hpp"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
+#include <optional>
 #include <string>
+#include <utility>
 
 #include <yaml-cpp/yaml.h>
 
 #include "calibration/dataset.hpp"
 #include "calibration/report.hpp"
-#include "io/errors.hpp"
 #include "geometry/pose_convention.hpp"
+#include "io/atomic_file.hpp"
+#include "io/errors.hpp"
 #include "io/yaml_read.hpp"
 
 namespace pickcell::calibration {
@@ -69,87 +66,8 @@ int count(const MapReader& map, std::string_view key) {
   return v;
 }
 
-}  // namespace
-
-std::string_view sampleStatusName(SampleStatus status) {
-  switch (status) {
-    case SampleStatus::kUsed:
-      return "used";
-    case SampleStatus::kOutlier:
-      return "outlier";
-    case SampleStatus::kRejected:
-      return "rejected";
-  }
-  return "unknown";
-}
-
-std::string_view cameraKey(Mount mount) {
-  return mount == Mount::kEyeInHand ? "flange_T_camera" : "base_T_camera";
-}
-
-std::string_view targetKey(Mount mount) {
-  return mount == Mount::kEyeInHand ? "base_T_target" : "flange_T_target";
-}
-
-void writeFileAtomically(const fs::path& path, std::string_view content) {
-  const std::string where = path.string();
-  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) {
-    throw InputError(where, 0, "",
-                     "cannot be written: directory '" + dir.string() + "' does not exist");
-  }
-  if (fs::is_directory(path, ec)) {
-    throw InputError(where, 0, "", "cannot be written: it is a directory");
-  }
-  std::string temp = (dir / ("." + path.filename().string() + ".tmp-XXXXXX")).string();
-  const int fd = mkstemp(temp.data());
-  if (fd < 0) {
-    throw InputError(where, 0, "", std::string("cannot be written: ") + std::strerror(errno));
-  }
-  const auto fail = [&](const std::string& what) {
-    const std::string reason = what + ": " + std::strerror(errno);
-    ::unlink(temp.c_str());
-    throw InputError(where, 0, "", "cannot be written: " + reason);
-  };
-  std::size_t done = 0;
-  while (done < content.size()) {
-    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      ::close(fd);
-      fail("write failed");
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  // mkstemp creates 0600; keep the mode of the file being replaced, else make it world-readable
-  // like any data file (querying umask would briefly change it for every thread).
-  struct stat existing {};
-  const mode_t mode = ::stat(path.c_str(), &existing) == 0 ? (existing.st_mode & 07777) : 0644;
-  ::fchmod(fd, mode);
-  if (::fsync(fd) != 0) {
-    ::close(fd);
-    fail("fsync failed");
-  }
-  if (::close(fd) != 0) fail("close failed");
-  if (::rename(temp.c_str(), path.c_str()) != 0) fail("rename failed");
-}
-
-void writeCalibrationFile(const fs::path& path, const CalibrationRecord& record) {
-  std::string text =
-      "# pickcell calibration file. Transforms a_T_b: pose of frame b in frame a, mm and deg;\n"
-      "# 'matrix' is authoritative (row-major 4x4), xyz_mm_rpy_deg is R = Rz(yaw) Ry(pitch) "
-      "Rx(roll).\n";
-  text += report::toYaml(report::calibrationDocument(record));
-  writeFileAtomically(path, text);
-}
-
-CalibrationRecord readCalibrationFile(const fs::path& path) {
-  const std::string file = path.string();
-  const YAML::Node root =
-      io::yaml_read::loadFile(file, "a calibration file written by pickcell calibrate");
-  const MapReader map(root, file, "");
-  CalibrationRecord r;
+// format and mount, then the keys allowed for that mount.
+Mount readFormatAndMount(const MapReader& map) {
   const std::string format = map.text("format");
   if (format != kFormat) {
     map.fail("format", "is '" + format + "', expected '" + std::string(kFormat) + "'");
@@ -157,20 +75,13 @@ CalibrationRecord readCalibrationFile(const fs::path& path) {
   const std::string mount = map.text("mount");
   const auto m = parseMount(mount);
   if (!m) map.fail("mount", "is '" + mount + "', expected eye_to_hand or eye_in_hand");
-  r.mount = *m;
-  map.allowOnly({"format", "mount", cameraKey(r.mount), targetKey(r.mount), "camera",
-                 "intrinsics_mode", "rms_px", "counts", "robot_sigma", "uncertainty", "solver",
-                 "dataset", "samples"});
-  r.robot_T_camera = readTransform(map, cameraKey(r.mount));
-  r.robot_T_target = readTransform(map, targetKey(r.mount));
-  r.camera = vision::parseCamera(map.get("camera"), file, "camera");
-  if (auto mode = map.optionalText("intrinsics_mode")) {
-    const auto parsed = parseIntrinsicsMode(*mode);
-    if (!parsed)
-      map.fail("intrinsics_mode", "is '" + *mode + "', expected fixed, refine or estimate");
-    r.intrinsics_mode = *parsed;
-  }
-  if (map.has("rms_px")) r.rms_px = nonNegative(map, "rms_px");
+  map.allowOnly({"format", "mount", cameraKey(*m), targetKey(*m), "camera", "intrinsics_mode",
+                 "rms_px", "counts", "robot_sigma", "uncertainty", "solver", "dataset", "samples"});
+  return *m;
+}
+
+// The optional summary groups: counts, robot_sigma, uncertainty, solver.
+void readSummary(const MapReader& map, CalibrationRecord& r) {
   if (map.has("counts")) {
     const MapReader c = map.map("counts");
     c.allowOnly({"total", "detected", "used", "outliers"});
@@ -197,37 +108,99 @@ CalibrationRecord readCalibrationFile(const fs::path& path) {
     r.solve_seconds = nonNegative(s, "seconds");
     r.iterations = count(s, "iterations");
   }
-  r.dataset = map.optionalText("dataset").value_or("");
-  if (map.has("samples")) {
-    const YAML::Node list = map.get("samples");
-    if (!list.IsSequence()) map.fail("samples", "expected a list of samples");
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      const MapReader s(list[i], file, "samples[" + std::to_string(i) + "]");
-      s.allowOnly({"image", "status", "reason", "rms_px", "max_px", "correction_mm",
-                   "correction_deg", "error_sigma"});
-      SampleRecord rec;
-      rec.image = s.text("image");
-      const std::string status = s.text("status");
-      if (status == "used") {
-        rec.status = SampleStatus::kUsed;
-      } else if (status == "outlier") {
-        rec.status = SampleStatus::kOutlier;
-      } else if (status == "rejected") {
-        rec.status = SampleStatus::kRejected;
-      } else {
-        s.fail("status", "is '" + status + "', expected used, outlier or rejected");
-      }
-      rec.reason = s.optionalText("reason").value_or("");
-      for (auto [key, field] : {std::pair{"rms_px", &rec.rms_px},
-                                {"max_px", &rec.max_px},
-                                {"correction_mm", &rec.correction_mm},
-                                {"correction_deg", &rec.correction_deg},
-                                {"error_sigma", &rec.error_sigma}}) {
-        if (s.has(key)) *field = nonNegative(s, key);
-      }
-      r.samples.push_back(std::move(rec));
-    }
+}
+
+SampleStatus readStatus(const MapReader& s) {
+  const std::string status = s.text("status");
+  if (status == "used") return SampleStatus::kUsed;
+  if (status == "outlier") return SampleStatus::kOutlier;
+  if (status != "rejected") {
+    s.fail("status", "is '" + status + "', expected used, outlier or rejected");
   }
+  return SampleStatus::kRejected;
+}
+
+SampleRecord readSample(const MapReader& s) {
+  s.allowOnly({"image", "status", "reason", "rms_px", "max_px", "correction_mm", "correction_deg",
+               "error_sigma"});
+  SampleRecord rec;
+  rec.image = s.text("image");
+  rec.status = readStatus(s);
+  rec.reason = s.optionalText("reason").value_or("");
+  for (auto [key, field] : {std::pair{"rms_px", &rec.rms_px},
+                            {"max_px", &rec.max_px},
+                            {"correction_mm", &rec.correction_mm},
+                            {"correction_deg", &rec.correction_deg},
+                            {"error_sigma", &rec.error_sigma}}) {
+    if (s.has(key)) *field = nonNegative(s, key);
+  }
+  return rec;
+}
+
+std::vector<SampleRecord> readSamples(const MapReader& map) {
+  std::vector<SampleRecord> samples;
+  if (!map.has("samples")) return samples;
+  const YAML::Node list = map.get("samples");
+  if (!list.IsSequence()) map.fail("samples", "expected a list of samples");
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    samples.push_back(
+        readSample(MapReader(list[i], map.file(), "samples[" + std::to_string(i) + "]")));
+  }
+  return samples;
+}
+
+}  // namespace
+
+std::string_view sampleStatusName(SampleStatus status) {
+  switch (status) {
+    case SampleStatus::kUsed:
+      return "used";
+    case SampleStatus::kOutlier:
+      return "outlier";
+    case SampleStatus::kRejected:
+      return "rejected";
+  }
+  return "unknown";
+}
+
+std::string_view cameraKey(Mount mount) {
+  return mount == Mount::kEyeInHand ? "flange_T_camera" : "base_T_camera";
+}
+
+std::string_view targetKey(Mount mount) {
+  return mount == Mount::kEyeInHand ? "base_T_target" : "flange_T_target";
+}
+
+void writeCalibrationFile(const fs::path& path, const CalibrationRecord& record) {
+  std::string text =
+      "# pickcell calibration file. Transforms a_T_b: pose of frame b in frame a, mm and deg;\n"
+      "# 'matrix' is authoritative (row-major 4x4), xyz_mm_rpy_deg is R = Rz(yaw) Ry(pitch) "
+      "Rx(roll).\n";
+  text += report::calibrationYaml(record);
+  io::writeFileAtomically(path, text);
+}
+
+CalibrationRecord readCalibrationFile(const fs::path& path) {
+  const std::string file = path.string();
+  const YAML::Node root =
+      io::yaml_read::loadFile(file, "a calibration file written by pickcell calibrate");
+  const MapReader map(root, file, "");
+  CalibrationRecord r;
+  r.mount = readFormatAndMount(map);
+  r.robot_T_camera = readTransform(map, cameraKey(r.mount));
+  r.robot_T_target = readTransform(map, targetKey(r.mount));
+  r.camera = vision::parseCamera(map.get("camera"), file, "camera");
+  if (auto mode = map.optionalText("intrinsics_mode")) {
+    const auto parsed = parseIntrinsicsMode(*mode);
+    if (!parsed) {
+      map.fail("intrinsics_mode", "is '" + *mode + "', expected fixed, refine or estimate");
+    }
+    r.intrinsics_mode = *parsed;
+  }
+  if (map.has("rms_px")) r.rms_px = nonNegative(map, "rms_px");
+  readSummary(map, r);
+  r.dataset = map.optionalText("dataset").value_or("");
+  r.samples = readSamples(map);
   return r;
 }
 

@@ -7,8 +7,10 @@
 #include <string_view>
 #include <vector>
 
+#include "calibration/covariance.hpp"
 #include "calibration/handeye.hpp"
 #include "geometry/transform.hpp"
+#include "io/atomic_file.hpp"
 #include "vision/camera_model.hpp"
 
 namespace pickcell::calibration {
@@ -48,6 +50,10 @@ struct CalibrationRecord {
   double robot_sigma_deg = 0;
   double camera_sigma_mm = 0;  ///< 1-sigma uncertainty of robot_T_camera, 0 if unknown
   double camera_sigma_deg = 0;
+  /// Per-axis 1-sigma and correlations of the two solved transforms, from the solve; printed in
+  /// the summary, not stored in the file (available = false after reading one).
+  LabelledCovariance camera_covariance;
+  LabelledCovariance target_covariance;
   double solve_seconds = 0;
   int iterations = 0;
   std::string dataset;  ///< the dataset directory it was computed from
@@ -64,9 +70,5 @@ void writeCalibrationFile(const std::filesystem::path& path, const CalibrationRe
 
 /// Reads a calibration file. Throws pickcell::InputError naming the key and line.
 CalibrationRecord readCalibrationFile(const std::filesystem::path& path);
-
-/// Writes `content` to `path` via a temporary file in the same directory and a rename, so a
-/// reader sees the old file or the new one, never a part. Throws pickcell::InputError.
-void writeFileAtomically(const std::filesystem::path& path, std::string_view content);
 
 }  // namespace pickcell::calibration

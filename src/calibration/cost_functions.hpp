@@ -1,5 +1,5 @@
-// Residuals of the hand-eye bundle adjustment, as pure templated functors for
-// ceres::AutoDiffCostFunction.
+// Residuals of the hand-eye bundle adjustment: templated functors, each with a Create() that
+// wraps it in a ceres::AutoDiffCostFunction of the block sizes below, and the pose prior.
 //
 // Unknowns and their storage (all lengths mm, angles rad):
 //   robot_T_camera  : unit quaternion (w, x, y, z) + translation (3)   [ceres::QuaternionManifold]
@@ -9,7 +9,7 @@
 //                       base_T_flange_true_i = base_T_flange_recorded_i * D_i
 //                     i.e. the correction acts in the recorded flange frame: t is the flange
 //                     origin's displacement (|t| in any frame) and w its rotation about itself.
-//   intrinsics      : fx fy cx cy k1 k2 p1 p2 k3 (vision::projectPoint's order)
+//   intrinsics      : fx fy cx cy k1 k2 p1 p2 k3 (vision::projectPoint's order; kFx ... kK3)
 //
 // Eye-to-hand (robot_T_camera = base_T_camera, robot_T_target = flange_T_target):
 //   p_cam = inverse(base_T_camera) * base_T_flange_rec * D * flange_T_target * p_target
@@ -17,6 +17,8 @@
 //   p_cam = inverse(flange_T_camera) * inverse(D) * flange_T_base_rec * base_T_target * p_target
 #pragma once
 
+#include <ceres/autodiff_cost_function.h>
+#include <ceres/normal_prior.h>
 #include <ceres/rotation.h>
 
 #include <algorithm>
@@ -32,14 +34,34 @@
 
 namespace pickcell::calibration {
 
+/// Parameter block sizes (see the file comment).
+constexpr int kQuaternionSize = 4;
+constexpr int kTranslationSize = 3;
 constexpr int kCorrectionSize = 6;
+constexpr int kIntrinsicsSize = vision::kIntrinsicParameterCount;
+
+/// Indices into the intrinsics block.
+constexpr int kFx = 0;
+constexpr int kFy = 1;
+constexpr int kCx = 2;
+constexpr int kCy = 3;
+constexpr int kK1 = 4;
+constexpr int kK2 = 5;
+constexpr int kP1 = 6;
+constexpr int kP2 = 7;
+constexpr int kK3 = 8;
+static_assert(kK3 + 1 == kIntrinsicsSize);
 
 /// Pixel residuals of all detected points of one view: (projected - observed) / pixel_sigma,
 /// x then y per point. One block per view (rather than per point) lets the chain be composed
 /// once per evaluation and gives the Schur eliminator dense per-view blocks.
-/// For ceres::AutoDiffCostFunction with ceres::DYNAMIC residuals (2 per point).
 class ViewReprojectionResidual {
  public:
+  /// Blocks: camera q, t; target q, t; correction; intrinsics. 2 residuals per point.
+  using Cost = ceres::AutoDiffCostFunction<ViewReprojectionResidual, ceres::DYNAMIC,
+                                           kQuaternionSize, kTranslationSize, kQuaternionSize,
+                                           kTranslationSize, kCorrectionSize, kIntrinsicsSize>;
+
   /// `recorded_robot` is base_T_flange as recorded (eye-to-hand) or its inverse flange_T_base
   /// (eye-in-hand): the transform between the two unknowns in the chain.
   ViewReprojectionResidual(bool eye_in_hand, const geometry::Transform& recorded_robot,
@@ -51,6 +73,15 @@ class ViewReprojectionResidual {
         object_points_(std::move(object_points)),
         observed_(std::move(observed)),
         inverse_sigma_(1.0 / pixel_sigma) {}
+
+  /// The cost function (caller owns it; a ceres::Problem takes ownership).
+  static Cost* Create(bool eye_in_hand, const geometry::Transform& recorded_robot,
+                      std::vector<Eigen::Vector3d> object_points,
+                      std::vector<Eigen::Vector2d> observed, double pixel_sigma) {
+    auto* functor = new ViewReprojectionResidual(
+        eye_in_hand, recorded_robot, std::move(object_points), std::move(observed), pixel_sigma);
+    return new Cost(functor, functor->residualCount());
+  }
 
   int residualCount() const { return 2 * static_cast<int>(observed_.size()); }
 
@@ -117,16 +148,28 @@ class ViewReprojectionResidual {
 /// fraction of the cost of differentiating all of ViewReprojectionResidual's 29 parameters.
 class ViewResidualOfCorrection {
  public:
+  using Cost =
+      ceres::AutoDiffCostFunction<ViewResidualOfCorrection, ceres::DYNAMIC, kCorrectionSize>;
+
   /// `view` must outlive this functor; the held values are copied.
   ViewResidualOfCorrection(const ViewReprojectionResidual& view, const double* camera_q,
                            const double* camera_t, const double* target_q, const double* target_t,
                            const double* intrinsics)
       : view_(view) {
-    std::copy(camera_q, camera_q + 4, camera_q_.begin());
-    std::copy(camera_t, camera_t + 3, camera_t_.begin());
-    std::copy(target_q, target_q + 4, target_q_.begin());
-    std::copy(target_t, target_t + 3, target_t_.begin());
-    std::copy(intrinsics, intrinsics + vision::kIntrinsicParameterCount, intrinsics_.begin());
+    std::copy(camera_q, camera_q + kQuaternionSize, camera_q_.begin());
+    std::copy(camera_t, camera_t + kTranslationSize, camera_t_.begin());
+    std::copy(target_q, target_q + kQuaternionSize, target_q_.begin());
+    std::copy(target_t, target_t + kTranslationSize, target_t_.begin());
+    std::copy(intrinsics, intrinsics + kIntrinsicsSize, intrinsics_.begin());
+  }
+
+  /// The cost function, with `view`'s residual count (caller owns it).
+  static Cost* Create(const ViewReprojectionResidual& view, const double* camera_q,
+                      const double* camera_t, const double* target_q, const double* target_t,
+                      const double* intrinsics) {
+    return new Cost(
+        new ViewResidualOfCorrection(view, camera_q, camera_t, target_q, target_t, intrinsics),
+        view.residualCount());
   }
 
   template <typename T>
@@ -148,44 +191,36 @@ class ViewResidualOfCorrection {
   }
 
   const ViewReprojectionResidual& view_;
-  std::array<double, 4> camera_q_{};
-  std::array<double, 3> camera_t_{};
-  std::array<double, 4> target_q_{};
-  std::array<double, 3> target_t_{};
-  std::array<double, vision::kIntrinsicParameterCount> intrinsics_{};
+  std::array<double, kQuaternionSize> camera_q_{};
+  std::array<double, kTranslationSize> camera_t_{};
+  std::array<double, kQuaternionSize> target_q_{};
+  std::array<double, kTranslationSize> target_t_{};
+  std::array<double, kIntrinsicsSize> intrinsics_{};
 };
 
 /// Prior on a per-sample robot pose correction: the recorded pose is a measurement with noise
-/// sigma_rad (rotation, per axis) and sigma_mm (translation, per axis). A zero inverse sigma
-/// yields a zero residual (used when that part of the correction is held fixed).
-class PoseCorrectionPrior {
- public:
-  PoseCorrectionPrior(double inverse_sigma_rad, double inverse_sigma_mm)
-      : inverse_sigma_rad_(inverse_sigma_rad), inverse_sigma_mm_(inverse_sigma_mm) {}
-
-  template <typename T>
-  bool operator()(const T* correction, T* residual) const {
-    for (int k = 0; k < 3; ++k) {
-      residual[k] = correction[k] * T(inverse_sigma_rad_);
-      residual[3 + k] = correction[3 + k] * T(inverse_sigma_mm_);
-    }
-    return true;
-  }
-
- private:
-  double inverse_sigma_rad_;
-  double inverse_sigma_mm_;
-};
+/// sigma_rad (rotation, per axis) and sigma_mm (translation, per axis), so the residual is
+/// diag(inverse sigmas) * correction, a ceres::NormalPrior (analytic Jacobian) about zero. A zero
+/// inverse sigma yields a zero residual (used when that part of the correction is held fixed).
+inline ceres::NormalPrior* poseCorrectionPrior(double inverse_sigma_rad, double inverse_sigma_mm) {
+  Eigen::VectorXd inverse_sigma(kCorrectionSize);
+  inverse_sigma << Eigen::Vector3d::Constant(inverse_sigma_rad),
+      Eigen::Vector3d::Constant(inverse_sigma_mm);
+  const ceres::Matrix a = inverse_sigma.asDiagonal();
+  return new ceres::NormalPrior(a, ceres::Vector::Zero(kCorrectionSize));
+}
 
 /// The correction as a transform D (see the file comment).
 inline geometry::Transform correctionTransform(const double* correction) {
-  const Eigen::Vector3d w(correction[0], correction[1], correction[2]);
-  const double angle = w.norm();
-  const Eigen::Matrix3d rotation = angle > 0
-                                       ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
-                                       : Eigen::Matrix3d::Identity();
-  return geometry::makeTransform(rotation,
-                                 Eigen::Vector3d(correction[3], correction[4], correction[5]));
+  return geometry::makeTransform(
+      geometry::fromRotationVector(Eigen::Vector3d(correction[0], correction[1], correction[2])),
+      Eigen::Vector3d(correction[3], correction[4], correction[5]));
+}
+
+/// The correction's six numbers (see the file comment) of a transform D.
+inline std::array<double, kCorrectionSize> correctionOf(const geometry::Transform& d) {
+  const Eigen::Vector3d w = geometry::rotationVector(d.linear());
+  return {w.x(), w.y(), w.z(), d.translation().x(), d.translation().y(), d.translation().z()};
 }
 
 }  // namespace pickcell::calibration

@@ -4,6 +4,8 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <map>
+#include <numbers>
 #include <set>
 #include <sstream>
 
@@ -80,13 +82,17 @@ std::vector<std::string> splitRecord(std::string_view line, const std::string& f
   return fields;
 }
 
-bool parseNumber(const std::string& text, double& value) {
-  if (text.empty()) return false;
+enum class Parsed { kNumber, kNotANumber, kOutOfRange };
+
+Parsed parseNumber(const std::string& text, double& value) {
+  if (text.empty()) return Parsed::kNotANumber;
   const char* begin = text.data();
   const char* end = begin + text.size();
   if (*begin == '+') ++begin;  // from_chars does not take a leading '+'
   const auto result = std::from_chars(begin, end, value);
-  return result.ec == std::errc() && result.ptr == end;
+  if (result.ptr != end) return Parsed::kNotANumber;
+  if (result.ec == std::errc::result_out_of_range) return Parsed::kOutOfRange;
+  return result.ec == std::errc() ? Parsed::kNumber : Parsed::kNotANumber;
 }
 
 bool isMillimetreConvention(geometry::PoseConvention c) {
@@ -116,6 +122,236 @@ std::string readWholeFile(const fs::path& path, std::string_view what) {
   std::ostringstream buffer;
   buffer << in.rdbuf();
   return buffer.str();
+}
+
+// What poses.csv must hold for one pose_format.
+struct PosesFormat {
+  std::string file;
+  geometry::PoseConvention convention;
+  std::vector<std::string> columns;  ///< the pose columns, in the convention's order
+  std::vector<std::string> header;   ///< "image" and the pose columns
+  std::string header_text;           ///< the header as it is written: image,x,y,...
+};
+
+PosesFormat posesFormat(const std::string& file, geometry::PoseConvention convention) {
+  PosesFormat f{file, convention, geometry::columnNames(convention), {"image"}, ""};
+  f.header.insert(f.header.end(), f.columns.begin(), f.columns.end());
+  f.header_text = joinNames(f.header);
+  return f;
+}
+
+// Where each column of the file is.
+struct CsvHeader {
+  std::size_t field_count = 0;
+  std::size_t image_column = 0;
+  std::vector<std::size_t> value_column;  ///< per pose column, the field it is in
+};
+
+// One line that holds a record (not blank, not a # comment), trimmed, with its line number.
+struct CsvLine {
+  int number = 0;
+  std::string text;
+};
+
+std::vector<CsvLine> recordLines(std::string_view text) {
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // UTF-8 BOM
+  std::vector<CsvLine> lines;
+  int number = 0;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t nl = text.find('\n', pos);
+    const std::size_t end = nl == std::string_view::npos ? text.size() : nl;
+    std::string line = trim(text.substr(pos, end - pos));
+    ++number;
+    if (!line.empty() && line[0] != '#') lines.push_back({number, std::move(line)});
+    if (nl == std::string_view::npos) break;
+    pos = nl + 1;
+  }
+  return lines;
+}
+
+// Why a header with the right column names missing or extra is wrong, with a hint if it is a
+// data row or another convention's header.
+std::string headerMismatch(const std::vector<std::string>& fields, const PosesFormat& f) {
+  std::string reason = "header is '" + joinNames(fields) + "', expected '" + f.header_text +
+                       "' (pose_format " + std::string(geometry::conventionName(f.convention)) +
+                       ")";
+  double ignored = 0;
+  if (!fields.empty() && parseNumber(fields.back(), ignored) == Parsed::kNumber) {
+    reason += "; the first line must be the header";
+  } else if (auto other = conventionOfHeader(fields); other && *other != f.convention) {
+    const std::string name(geometry::conventionName(*other));
+    reason += "; these are the columns of pose_format " + name + ": set 'pose_format: " + name +
+              "' in dataset.yaml";
+  }
+  return reason;
+}
+
+CsvHeader readHeader(const CsvLine& line, const PosesFormat& f) {
+  const std::vector<std::string> fields = splitRecord(line.text, f.file, line.number);
+  std::set<std::string> seen;
+  for (const auto& name : fields) {
+    if (!seen.insert(name).second) {
+      throw InputError(f.file, line.number, name, "column appears twice in the header");
+    }
+  }
+  if (seen != std::set<std::string>(f.header.begin(), f.header.end())) {
+    throw InputError(f.file, line.number, "", headerMismatch(fields, f));
+  }
+  CsvHeader header;
+  header.field_count = fields.size();
+  header.image_column =
+      static_cast<std::size_t>(std::find(fields.begin(), fields.end(), "image") - fields.begin());
+  for (const auto& name : f.columns) {
+    const auto it = std::find(fields.begin(), fields.end(), name);
+    header.value_column.push_back(static_cast<std::size_t>(it - fields.begin()));
+  }
+  return header;
+}
+
+// The largest magnitude a pose value can have: beyond it the number is a typo or garbage (1e300),
+// refused here rather than left to fail the solver. Positions: 1 km; angles: two turns;
+// quaternion and rotation-matrix entries: 1 (with the conventions' tolerance).
+std::pair<double, std::string> valueLimit(geometry::PoseConvention c, const std::string& column) {
+  using geometry::PoseConvention;
+  const bool metres = c == PoseConvention::kXyzMRotvecRad || c == PoseConvention::kXyzMThetau;
+  const bool position = column == "x" || column == "y" || column == "z" || column == "tx" ||
+                        column == "ty" || column == "tz" || column == "m03" || column == "m13" ||
+                        column == "m23";
+  if (position && metres) {
+    return {1e3, "1000 m (1 km; values in mm need an mm pose_format in dataset.yaml)"};
+  }
+  if (position) return {1e6, "1000000 mm (1 km)"};
+  if (c == PoseConvention::kXyzMmRpyDeg) return {720, "720 deg (two turns)"};
+  if (metres) return {4 * std::numbers::pi, "12.566 rad (two turns)"};
+  if (c == PoseConvention::kXyzMmQuatWxyz) return {1.001, "1 (a unit quaternion)"};
+  return {1.001, "1 (a rotation matrix)"};
+}
+
+double readValue(const std::string& text, const std::string& column, const PosesFormat& f,
+                 int line) {
+  double v = 0;
+  const Parsed parsed = parseNumber(text, v);
+  if (parsed == Parsed::kNotANumber) {
+    throw InputError(f.file, line, column, "is '" + text + "', expected a number");
+  }
+  if (parsed == Parsed::kNumber && !std::isfinite(v)) {
+    throw InputError(f.file, line, column, "is not finite, expected a finite number");
+  }
+  const auto [limit, limit_text] = valueLimit(f.convention, column);
+  if (parsed == Parsed::kOutOfRange || std::abs(v) > limit) {
+    const std::string range = parsed == Parsed::kOutOfRange ? " (beyond a double's range)" : "";
+    throw InputError(f.file, line, column,
+                     "is '" + text + "'" + range + ", expected |" + column + "| <= " + limit_text);
+  }
+  return v;
+}
+
+DatasetEntry readRow(const CsvLine& line, const CsvHeader& header, const PosesFormat& f,
+                     const fs::path& image_dir) {
+  const std::vector<std::string> fields = splitRecord(line.text, f.file, line.number);
+  if (fields.size() != header.field_count) {
+    throw InputError(f.file, line.number, "",
+                     "has " + std::to_string(fields.size()) + " fields, expected " +
+                         std::to_string(header.field_count) + " (" + f.header_text + ")");
+  }
+  DatasetEntry entry;
+  entry.line = line.number;
+  entry.image_text = fields[header.image_column];
+  if (entry.image_text.empty()) {
+    throw InputError(f.file, line.number, "image", "is empty, expected an image path");
+  }
+  std::vector<double> values;
+  for (std::size_t k = 0; k < f.columns.size(); ++k) {
+    values.push_back(readValue(fields[header.value_column[k]], f.columns[k], f, line.number));
+  }
+  try {
+    entry.base_T_flange = geometry::fromValues(f.convention, values);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(f.file, line.number, "", std::string("the pose is invalid: ") + e.what());
+  }
+  const fs::path image(entry.image_text);
+  entry.image = image.is_absolute() ? image : image_dir / image;
+  return entry;
+}
+
+// Each image once: a repeated row, or one image with two poses, is a mistake in the file.
+// `index` maps each image read so far (normalised) to its place in `entries`.
+using ImageIndex = std::map<fs::path, std::size_t>;
+
+void checkNotRepeated(const DatasetEntry& entry, const std::vector<DatasetEntry>& entries,
+                      ImageIndex& index, const std::string& file) {
+  const auto [it, first] = index.emplace(entry.image.lexically_normal(), entries.size());
+  if (first) return;
+  const DatasetEntry& earlier = entries[it->second];
+  const std::string where = "line " + std::to_string(earlier.line);
+  if (earlier.base_T_flange.matrix() == entry.base_T_flange.matrix()) {
+    throw InputError(file, entry.line, "image",
+                     "repeats " + where + " (image '" + entry.image_text +
+                         "', same pose), expected each image once");
+  }
+  throw InputError(file, entry.line, "image",
+                   "is '" + entry.image_text + "' again (" + where +
+                       " has it with another pose), expected one pose per image");
+}
+
+// Unit slip: a flange is never within 10 mm of the base origin in every sample, nor beyond 10 m.
+void checkUnits(const std::vector<DatasetEntry>& entries, const PosesFormat& f) {
+  const std::string format_name(geometry::conventionName(f.convention));
+  bool all_small = true;
+  bool all_huge = true;
+  for (const auto& e : entries) {
+    const double t = e.base_T_flange.translation().norm();
+    all_small = all_small && t < 10.0;
+    all_huge = all_huge && t > 10000.0;
+  }
+  if (isMillimetreConvention(f.convention) && all_small) {
+    throw InputError(f.file, 0, "",
+                     "every flange position is within 10 mm of the robot base, so the "
+                     "translations look like metres, but pose_format " +
+                         format_name +
+                         " expects mm; convert them to mm or set a metre convention (e.g. "
+                         "'pose_format: xyz_m_rotvec_rad' or 'xyz_m_thetau') in dataset.yaml");
+  }
+  if (!isMillimetreConvention(f.convention) && all_huge) {
+    throw InputError(f.file, 0, "",
+                     "every flange position is more than 10 m from the robot base, so the "
+                     "translations look like mm, but pose_format " +
+                         format_name +
+                         " expects metres; convert them to metres or set an mm convention (e.g. "
+                         "'pose_format: xyz_mm_rpy_deg') in dataset.yaml");
+  }
+}
+
+// dataset.yaml: mount, pose_format and the robot noise.
+void readSettings(const fs::path& dataset_file, Dataset& dataset) {
+  const std::string file = dataset_file.string();
+  const YAML::Node root = io::yaml_read::loadFile(file, "dataset settings");
+  const MapReader map(root, file, "");
+  map.allowOnly({"mount", "pose_format", "robot_sigma_mm", "robot_sigma_deg"});
+  if (auto m = map.optionalText("mount")) {
+    const auto mount = parseMount(*m);
+    if (!mount) map.fail("mount", "is '" + *m + "', expected eye_to_hand or eye_in_hand");
+    dataset.mount = *mount;
+  }
+  if (auto f = map.optionalText("pose_format")) {
+    const auto format = geometry::parsePoseConvention(*f);
+    if (!format) {
+      std::string list;
+      for (auto c : geometry::allPoseConventions()) {
+        list += (list.empty() ? "" : ", ") + std::string(geometry::conventionName(c));
+      }
+      map.fail("pose_format", "is '" + *f + "', expected one of " + list);
+    }
+    dataset.pose_format = *format;
+  }
+  for (const char* key : {"robot_sigma_mm", "robot_sigma_deg"}) {
+    if (auto v = map.optionalNumber(key)) {
+      if (*v < 0) map.fail(key, "is " + numberText(*v) + ", expected a noise level >= 0");
+      (std::string_view(key) == "robot_sigma_mm" ? dataset.robot_sigma_mm
+                                                 : dataset.robot_sigma_deg) = *v;
+    }
+  }
 }
 
 }  // namespace
@@ -152,134 +388,25 @@ std::optional<IntrinsicsMode> parseIntrinsicsMode(std::string_view name) {
 std::vector<DatasetEntry> parsePosesCsv(std::string_view text, const std::string& file,
                                         geometry::PoseConvention format,
                                         const fs::path& image_dir) {
-  const std::vector<std::string> pose_columns = geometry::columnNames(format);
-  std::vector<std::string> expected_header = {"image"};
-  expected_header.insert(expected_header.end(), pose_columns.begin(), pose_columns.end());
-  const std::string expected_text = joinNames(expected_header);
-
-  std::vector<DatasetEntry> entries;
-  std::vector<int> value_column;  // per pose value, the field it comes from
-  int image_column = -1;
-  std::size_t field_count = 0;
-  bool have_header = false;
-
-  if (text.size() >= 3 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // UTF-8 BOM
-  int line_no = 0;
-  std::size_t pos = 0;
-  while (pos <= text.size()) {
-    const std::size_t nl = text.find('\n', pos);
-    const std::size_t end = nl == std::string_view::npos ? text.size() : nl;
-    const std::string line = trim(text.substr(pos, end - pos));
-    ++line_no;
-    pos = end + 1;
-    if (line.empty() || line[0] == '#') {
-      if (nl == std::string_view::npos) break;
-      continue;
-    }
-    const std::vector<std::string> fields = splitRecord(line, file, line_no);
-    if (!have_header) {
-      have_header = true;
-      std::set<std::string> seen;
-      for (const auto& f : fields) {
-        if (!seen.insert(f).second) {
-          throw InputError(file, line_no, f, "column appears twice in the header");
-        }
-      }
-      const bool matches = std::set<std::string>(fields.begin(), fields.end()) ==
-                           std::set<std::string>(expected_header.begin(), expected_header.end());
-      if (!matches) {
-        std::string reason = "header is '" + joinNames(fields) + "', expected '" + expected_text +
-                             "' (pose_format " + std::string(geometry::conventionName(format)) +
-                             ")";
-        double ignored = 0;
-        if (!fields.empty() && parseNumber(fields.back(), ignored)) {
-          reason += "; the first line must be the header";
-        } else if (auto other = conventionOfHeader(fields); other && *other != format) {
-          reason += "; these are the columns of pose_format " +
-                    std::string(geometry::conventionName(*other)) +
-                    ": set 'pose_format: " + std::string(geometry::conventionName(*other)) +
-                    "' in dataset.yaml";
-        }
-        throw InputError(file, line_no, "", reason);
-      }
-      field_count = fields.size();
-      for (std::size_t i = 0; i < fields.size(); ++i) {
-        if (fields[i] == "image") image_column = static_cast<int>(i);
-      }
-      for (const auto& name : pose_columns) {
-        const auto it = std::find(fields.begin(), fields.end(), name);
-        value_column.push_back(static_cast<int>(it - fields.begin()));
-      }
-      if (nl == std::string_view::npos) break;
-      continue;
-    }
-    if (fields.size() != field_count) {
-      throw InputError(file, line_no, "",
-                       "has " + std::to_string(fields.size()) + " fields, expected " +
-                           std::to_string(field_count) + " (" + expected_text + ")");
-    }
-    DatasetEntry entry;
-    entry.line = line_no;
-    entry.image_text = fields[static_cast<std::size_t>(image_column)];
-    if (entry.image_text.empty()) {
-      throw InputError(file, line_no, "image", "is empty, expected an image path");
-    }
-    std::vector<double> values;
-    for (std::size_t k = 0; k < pose_columns.size(); ++k) {
-      const std::string& f = fields[static_cast<std::size_t>(value_column[k])];
-      double v = 0;
-      if (!parseNumber(f, v)) {
-        throw InputError(file, line_no, pose_columns[k], "is '" + f + "', expected a number");
-      }
-      if (!std::isfinite(v)) {
-        throw InputError(file, line_no, pose_columns[k], "is not finite, expected a finite number");
-      }
-      values.push_back(v);
-    }
-    try {
-      entry.base_T_flange = geometry::fromValues(format, values);
-    } catch (const std::invalid_argument& e) {
-      throw InputError(file, line_no, "", std::string("the pose is invalid: ") + e.what());
-    }
-    const fs::path image(entry.image_text);
-    entry.image = image.is_absolute() ? image : image_dir / image;
-    entries.push_back(std::move(entry));
-    if (nl == std::string_view::npos) break;
-  }
-  if (!have_header) {
+  const PosesFormat f = posesFormat(file, format);
+  const std::vector<CsvLine> lines = recordLines(text);
+  if (lines.empty()) {
     throw InputError(
         file, 0, "",
-        "is empty, expected the header '" + expected_text + "' and one line per sample");
+        "is empty, expected the header '" + f.header_text + "' and one line per sample");
+  }
+  const CsvHeader header = readHeader(lines.front(), f);
+  std::vector<DatasetEntry> entries;
+  ImageIndex images;
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    DatasetEntry entry = readRow(lines[i], header, f, image_dir);
+    checkNotRepeated(entry, entries, images, file);
+    entries.push_back(std::move(entry));
   }
   if (entries.empty()) {
     throw InputError(file, 0, "", "has a header but no samples, expected one line per sample");
   }
-
-  // Unit slip: a flange is never within 10 mm of the base origin in every sample, nor beyond 10 m.
-  const std::string format_name(geometry::conventionName(format));
-  bool all_small = true;
-  bool all_huge = true;
-  for (const auto& e : entries) {
-    const double t = e.base_T_flange.translation().norm();
-    all_small = all_small && t < 10.0;
-    all_huge = all_huge && t > 10000.0;
-  }
-  if (isMillimetreConvention(format) && all_small) {
-    throw InputError(file, 0, "",
-                     "every flange position is within 10 mm of the robot base, so the "
-                     "translations look like metres, but pose_format " +
-                         format_name +
-                         " expects mm; convert them to mm or set a metre convention (e.g. "
-                         "'pose_format: xyz_m_rotvec_rad' or 'xyz_m_thetau') in dataset.yaml");
-  }
-  if (!isMillimetreConvention(format) && all_huge) {
-    throw InputError(file, 0, "",
-                     "every flange position is more than 10 m from the robot base, so the "
-                     "translations look like mm, but pose_format " +
-                         format_name +
-                         " expects metres; convert them to metres or set an mm convention (e.g. "
-                         "'pose_format: xyz_mm_rpy_deg') in dataset.yaml");
-  }
+  checkUnits(entries, f);
   return entries;
 }
 
@@ -294,35 +421,7 @@ Dataset loadDataset(const fs::path& directory) {
   dataset.directory = directory;
 
   const fs::path dataset_file = directory / "dataset.yaml";
-  if (fs::exists(dataset_file, ec)) {
-    const std::string file = dataset_file.string();
-    const YAML::Node root = io::yaml_read::loadFile(file, "dataset settings");
-    const MapReader map(root, file, "");
-    map.allowOnly({"mount", "pose_format", "robot_sigma_mm", "robot_sigma_deg"});
-    if (auto m = map.optionalText("mount")) {
-      const auto mount = parseMount(*m);
-      if (!mount) map.fail("mount", "is '" + *m + "', expected eye_to_hand or eye_in_hand");
-      dataset.mount = *mount;
-    }
-    if (auto f = map.optionalText("pose_format")) {
-      const auto format = geometry::parsePoseConvention(*f);
-      if (!format) {
-        std::string list;
-        for (auto c : geometry::allPoseConventions()) {
-          list += (list.empty() ? "" : ", ") + std::string(geometry::conventionName(c));
-        }
-        map.fail("pose_format", "is '" + *f + "', expected one of " + list);
-      }
-      dataset.pose_format = *format;
-    }
-    for (const char* key : {"robot_sigma_mm", "robot_sigma_deg"}) {
-      if (auto v = map.optionalNumber(key)) {
-        if (*v < 0) map.fail(key, "is " + numberText(*v) + ", expected a noise level >= 0");
-        (std::string_view(key) == "robot_sigma_mm" ? dataset.robot_sigma_mm
-                                                   : dataset.robot_sigma_deg) = *v;
-      }
-    }
-  }
+  if (fs::exists(dataset_file, ec)) readSettings(dataset_file, dataset);
 
   dataset.target = vision::loadTargetFile((directory / "target.yaml").string());
 

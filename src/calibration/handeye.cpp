@@ -1,15 +1,19 @@
-// calibrate(): validation, start values, then the errors-in-variables bundle with outlier
-// rejection and noise-level estimation. See handeye.hpp for the model.
+// calibrate(): the pipeline of handeye.hpp, one function per step (numbered as there), over the
+// bundle (solver_bundle.cpp), its start values (solver_views.cpp, closed_form.cpp) and the
+// flagging and noise levels (solver_noise.cpp).
 #include "calibration/handeye.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <ctime>
 #include <numeric>
 #include <sstream>
+#include <string>
 #include <thread>
-#include <tuple>
+#include <utility>
+#include <vector>
 
 #include "calibration/closed_form.hpp"
 #include "calibration/cost_functions.hpp"
@@ -19,6 +23,7 @@ namespace pickcell::calibration {
 namespace {
 
 using internal::Bundle;
+using internal::Flagging;
 using internal::NoiseModel;
 using internal::View;
 
@@ -27,23 +32,13 @@ constexpr int kMinSamples = 3;
 constexpr int kMinSamplesEstimate = 6;
 /// Below this many inlier samples the noise levels are not estimated (too little redundancy).
 constexpr int kMinSamplesForNoiseEstimate = 5;
-/// At most n / 5 views are flagged as outliers (see flagViews).
-constexpr int kMaxOutlierFractionInverse = 5;
 /// At most this many solves to let the estimated noise levels settle.
 constexpr int kMaxNoiseRounds = 6;
-/// Sane bounds for estimated noise levels.
-constexpr double kMinRobotSigmaMm = 1e-3, kMaxRobotSigmaMm = 5.0;
-constexpr double kMinRobotSigmaDeg = 1e-4, kMaxRobotSigmaDeg = 1.0;
-constexpr double kMinPixelSigma = 1e-3, kMaxPixelSigma = 5.0;
-/// Median of the chi-square distribution with 3 degrees of freedom.
-constexpr double kChiSquare3Median = 2.366;
-
-double median(std::vector<double> values) {
-  if (values.empty()) return 0;
-  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), mid, values.end());
-  return *mid;
-}
+/// At most this many rounds of re-solving on the inliers and re-flagging.
+constexpr int kMaxInlierRounds = 4;
+// Solves that only feed the outlier flagging need not be polished.
+constexpr double kFlaggingTolerance = 1e-4;
+constexpr double kTolerance = 1e-10;
 
 /// A total order on samples by content, so that the processing order (and with it every
 /// floating-point sum) does not depend on the order the caller passed them in.
@@ -93,191 +88,82 @@ std::string buildView(const std::vector<Eigen::Vector3d>& object_points, const S
   return {};
 }
 
-struct Flagging {
-  std::vector<double> chi;  ///< Mahalanobis norm of each view's correction
-  std::vector<double> rms;
-  std::vector<char> outlier;
-};
-
-double correctionChi(const std::array<double, 6>& c, const NoiseModel& noise) {
-  double chi2 = 0;
-  for (int k = 0; k < 3; ++k) {
-    if (noise.robot_sigma_rad > 0)
-      chi2 += std::pow(c[static_cast<std::size_t>(k)] / noise.robot_sigma_rad, 2);
-    if (noise.robot_sigma_mm > 0)
-      chi2 += std::pow(c[static_cast<std::size_t>(3 + k)] / noise.robot_sigma_mm, 2);
-  }
-  return std::sqrt(chi2);
-}
-
-/// Flags views whose pose correction is beyond `limit` sigmas, or whose reprojection RMS is
-/// beyond `limit` times the typical one (a broken detection, or a bad pose with exact poses).
-Flagging flagViews(const Bundle& bundle, const std::vector<char>& reference,
-                   const NoiseModel& noise, double limit) {
-  Flagging f;
-  const int n = bundle.size();
-  std::vector<double> reference_rms;
-  for (int i = 0; i < n; ++i) {
-    f.chi.push_back(correctionChi(bundle.correction(i), noise));
-    f.rms.push_back(bundle.stats(i, noise, false).rms());
-    if (reference[static_cast<std::size_t>(i)]) reference_rms.push_back(f.rms.back());
-  }
-  const double rms_limit = limit * std::max(median(reference_rms), 0.25 * noise.pixel_sigma);
-  std::vector<std::pair<double, int>> flagged;  // (how far past the limits, view)
-  for (int i = 0; i < n; ++i) {
-    const auto k = static_cast<std::size_t>(i);
-    f.outlier.push_back(f.chi[k] > limit || f.rms[k] > rms_limit);
-    if (f.outlier.back()) flagged.emplace_back(std::max(f.chi[k] / limit, f.rms[k] / rms_limit), i);
-  }
-  // Gross errors are rare by nature: when more than a fifth of the views look like outliers, the
-  // noise levels (not the views) are wrong, as on small real sets whose robot errors are
-  // mm-sized. Only the worst fifth is flagged then; at least one can always be flagged.
-  const std::size_t cap = static_cast<std::size_t>(std::max(1, n / kMaxOutlierFractionInverse));
-  if (flagged.size() > cap) {
-    std::sort(flagged.begin(), flagged.end(), std::greater<>());
-    for (std::size_t j = cap; j < flagged.size(); ++j) {
-      f.outlier[static_cast<std::size_t>(flagged[j].second)] = 0;
-    }
-  }
-  return f;
-}
-
-/// Robust (median-based) robot noise level from the corrections, for flagging after the robust
-/// first solve when the given sigmas may be wrong.
-NoiseModel robustNoise(const Bundle& bundle, const NoiseModel& given) {
-  NoiseModel noise = given;
-  std::vector<double> rot, trans;
-  for (int i = 0; i < bundle.size(); ++i) {
-    const auto& c = bundle.correction(i);
-    rot.push_back(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
-    trans.push_back(c[3] * c[3] + c[4] * c[4] + c[5] * c[5]);
-  }
-  if (given.robot_sigma_rad > 0) {
-    noise.robot_sigma_rad =
-        std::clamp(std::sqrt(median(rot) / kChiSquare3Median),
-                   geometry::degToRad(kMinRobotSigmaDeg), geometry::degToRad(kMaxRobotSigmaDeg));
-  }
-  if (given.robot_sigma_mm > 0) {
-    noise.robot_sigma_mm = std::clamp(std::sqrt(median(trans) / kChiSquare3Median),
-                                      kMinRobotSigmaMm, kMaxRobotSigmaMm);
-  }
-  return noise;
-}
-
-/// Variance-component estimation: each group's variance is its weighted square sum over its
-/// redundancy, r_group = n_group - tr(N^-1 N_group). The per-view corrections are taken as
-/// conditionally independent given the shared unknowns (A_i = H_i + P); the hand-eye unknowns
-/// (6 rotational, 6 translational dof) are charged to the pose priors, which alone fix them, and
-/// the free intrinsics to the pixels.
-NoiseModel estimateNoise(const Bundle& bundle, const std::vector<char>& active,
-                         const NoiseModel& noise, int free_intrinsics) {
-  double rot_sum = 0, trans_sum = 0, px_sum = 0;
-  double r_rot = 0, r_trans = 0, r_px = 0;
-  const bool rot_free = noise.robot_sigma_rad > 0;
-  const bool trans_free = noise.robot_sigma_mm > 0;
-  for (int i = 0; i < bundle.size(); ++i) {
-    if (!active[static_cast<std::size_t>(i)]) continue;
-    const auto s = bundle.stats(i, noise, rot_free || trans_free);
-    px_sum += s.sum_squared_px;
-    r_px += 2.0 * s.points;
-    const auto& c = bundle.correction(i);
-    Eigen::Matrix<double, 6, 1> prior = Eigen::Matrix<double, 6, 1>::Zero();
-    for (int k = 0; k < 3; ++k) {
-      if (rot_free) prior(k) = 1.0 / (noise.robot_sigma_rad * noise.robot_sigma_rad);
-      if (trans_free) prior(3 + k) = 1.0 / (noise.robot_sigma_mm * noise.robot_sigma_mm);
-    }
-    std::vector<int> free;
-    for (int k = 0; k < 6; ++k) {
-      if (prior(k) > 0) free.push_back(k);
-    }
-    if (!free.empty()) {
-      const int m = static_cast<int>(free.size());
-      Eigen::MatrixXd a(m, m);
-      Eigen::VectorXd p(m);
-      for (int r = 0; r < m; ++r) {
-        p(r) = prior(free[static_cast<std::size_t>(r)]);
-        for (int q = 0; q < m; ++q) {
-          a(r, q) =
-              s.information(free[static_cast<std::size_t>(r)], free[static_cast<std::size_t>(q)]);
-        }
-      }
-      a.diagonal() += p;
-      const Eigen::MatrixXd share = a.inverse() * p.asDiagonal();  // A^-1 P
-      for (int r = 0; r < m; ++r) {
-        const int k = free[static_cast<std::size_t>(r)];
-        (k < 3 ? r_rot : r_trans) += 1.0 - share(r, r);
-        r_px -= 1.0 - share(r, r);  // the rest of the correction is fixed by the pixels
-      }
-    }
-    for (int k = 0; k < 3; ++k) {
-      rot_sum += c[static_cast<std::size_t>(k)] * c[static_cast<std::size_t>(k)];
-      trans_sum += c[static_cast<std::size_t>(3 + k)] * c[static_cast<std::size_t>(3 + k)];
-    }
-  }
-  (rot_free ? r_rot : r_px) -= 6.0;
-  (trans_free ? r_trans : r_px) -= 6.0;
-  r_px -= free_intrinsics;
-  NoiseModel next = noise;
-  if (r_px > 1) {
-    next.pixel_sigma = std::clamp(std::sqrt(px_sum / r_px), kMinPixelSigma, kMaxPixelSigma);
-  }
-  if (rot_free && r_rot > 1) {
-    next.robot_sigma_rad =
-        std::clamp(std::sqrt(rot_sum / r_rot), geometry::degToRad(kMinRobotSigmaDeg),
-                   geometry::degToRad(kMaxRobotSigmaDeg));
-  }
-  if (trans_free && r_trans > 1) {
-    next.robot_sigma_mm =
-        std::clamp(std::sqrt(trans_sum / r_trans), kMinRobotSigmaMm, kMaxRobotSigmaMm);
-  }
-  return next;
-}
-
-double relativeChange(const NoiseModel& a, const NoiseModel& b) {
-  auto rel = [](double x, double y) { return x > 0 ? std::abs(x - y) / x : 0.0; };
-  return std::max({rel(a.pixel_sigma, b.pixel_sigma), rel(a.robot_sigma_mm, b.robot_sigma_mm),
-                   rel(a.robot_sigma_rad, b.robot_sigma_rad)});
-}
-
 int countTrue(const std::vector<char>& v) {
   return static_cast<int>(std::count(v.begin(), v.end(), char{1}));
 }
 
-}  // namespace
+std::vector<char> unflagged(const Flagging& flagging) {
+  std::vector<char> keep(flagging.outlier.size());
+  for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = !flagging.outlier[i];
+  return keep;
+}
 
-Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
-                 const std::vector<Sample>& samples, const Options& options) {
-  const auto started = std::chrono::steady_clock::now();
-  const std::clock_t cpu_started = std::clock();
+/// The bundle with the settings of its next solve; counts the iterations of all solves.
+struct BundleSolver {
+  Bundle& bundle;
+  Bundle::Settings settings;
+  int iterations = 0;
+
+  internal::SolveInfo run(const std::vector<char>& set) {
+    internal::SolveInfo info = bundle.solve(set, settings);
+    iterations += info.iterations;
+    return info;
+  }
+  /// The pose error each view outside `set` implies by its pixels alone.
+  void resolveExcluded(const std::vector<char>& set) {
+    for (int i = 0; i < bundle.size(); ++i) {
+      if (!set[static_cast<std::size_t>(i)]) bundle.solveCorrection(i, settings);
+    }
+  }
+};
+
+/// Wall-clock and CPU time at construction.
+struct Clocks {
+  std::chrono::steady_clock::time_point wall = std::chrono::steady_clock::now();
+  std::clock_t cpu = std::clock();
+};
+
+Result blankResult(const std::vector<Sample>& samples, Mount mount) {
   Result result;
-  result.mount = options.mount;
+  result.mount = mount;
   result.samples_total = static_cast<int>(samples.size());
   result.samples.resize(samples.size());
   for (std::size_t i = 0; i < samples.size(); ++i) result.samples[i].name = samples[i].name;
-  auto finish = [&](Status status, std::string message) {
-    result.status = status;
-    result.message = std::move(message);
-    result.solve_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    result.cpu_seconds = static_cast<double>(std::clock() - cpu_started) / CLOCKS_PER_SEC;
-    return result;
-  };
+  return result;
+}
 
-  // Options sanity.
-  const bool estimate_intrinsics = options.intrinsics_mode == IntrinsicsMode::kEstimate;
+Result finished(Result result, Status status, std::string message, const Clocks& started) {
+  result.status = status;
+  result.message = std::move(message);
+  result.solve_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started.wall).count();
+  result.cpu_seconds = static_cast<double>(std::clock() - started.cpu) / CLOCKS_PER_SEC;
+  return result;
+}
+
+/// Why the options cannot be used; empty when they can.
+std::string optionsProblem(const Options& options) {
   const auto& nominal = options.initial_intrinsics;
-  if (!estimate_intrinsics &&
+  if (options.intrinsics_mode != IntrinsicsMode::kEstimate &&
       (nominal.fx <= 0 || nominal.fy <= 0 || nominal.width <= 0 || nominal.height <= 0)) {
-    return finish(Status::kInitialisationFailed,
-                  "initial_intrinsics must have positive fx, fy, width and height");
+    return "initial_intrinsics must have positive fx, fy, width and height";
   }
   if (!(options.pixel_sigma > 0) || options.robot_sigma_mm < 0 || options.robot_sigma_deg < 0 ||
       !(options.outlier_sigma > 0)) {
-    return finish(Status::kInitialisationFailed,
-                  "pixel_sigma and outlier_sigma must be positive, robot sigmas non-negative");
+    return "pixel_sigma and outlier_sigma must be positive, robot sigmas non-negative";
   }
+  return {};
+}
 
-  // 1. Usable samples, in a canonical order.
+int samplesNeeded(const Options& options) {
+  return options.intrinsics_mode == IntrinsicsMode::kEstimate ? kMinSamplesEstimate : kMinSamples;
+}
+
+/// Step 1: the usable samples as views, in a canonical order; the others are marked unused, with
+/// the reason, in `reports` (input order).
+std::vector<View> usableViews(const std::vector<Eigen::Vector3d>& object_points,
+                              const std::vector<Sample>& samples,
+                              std::vector<SampleReport>* reports) {
   std::vector<int> order(samples.size());
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
@@ -290,43 +176,60 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
     const std::string problem =
         buildView(object_points, samples[static_cast<std::size_t>(index)], &view);
     if (!problem.empty()) {
-      result.samples[static_cast<std::size_t>(index)].used = false;
-      result.samples[static_cast<std::size_t>(index)].note = problem;
+      (*reports)[static_cast<std::size_t>(index)].used = false;
+      (*reports)[static_cast<std::size_t>(index)].note = problem;
       continue;
     }
     views.push_back(std::move(view));
   }
-  const int needed = estimate_intrinsics ? kMinSamplesEstimate : kMinSamples;
-  if (static_cast<int>(views.size()) < needed) {
-    std::ostringstream msg;
-    msg << views.size() << " usable samples of " << samples.size() << ", need at least " << needed
-        << (estimate_intrinsics ? " to estimate intrinsics" : "") << " (each with >= " << kMinPoints
-        << " points)";
-    return finish(Status::kTooFewSamples, msg.str());
-  }
-  std::vector<geometry::Transform> recorded;
-  for (const auto& v : views) recorded.push_back(v.base_T_flange);
-  const MotionCheck motion = checkMotion(recorded);
-  if (!motion.ok) return finish(Status::kDegenerateMotion, motion.message);
+  return views;
+}
 
-  // 2./3. Intrinsics and per-view poses, then the closed-form hand-eye start.
-  vision::CameraIntrinsics camera = nominal;
+std::string tooFewUsable(std::size_t usable, std::size_t total, int needed,
+                         const Options& options) {
+  std::ostringstream msg;
+  msg << usable << " usable samples of " << total << ", need at least " << needed
+      << (options.intrinsics_mode == IntrinsicsMode::kEstimate ? " to estimate intrinsics" : "")
+      << " (each with >= " << kMinPoints << " points)";
+  return msg.str();
+}
+
+std::vector<geometry::Transform> recordedPoses(const std::vector<View>& views) {
+  std::vector<geometry::Transform> recorded;
+  recorded.reserve(views.size());
+  for (const auto& v : views) recorded.push_back(v.base_T_flange);
+  return recorded;
+}
+
+struct Start {
+  bool ok = false;
   std::string failure;
-  if (estimate_intrinsics) {
-    if (!internal::estimateIntrinsics(nominal, options.refine_k3, &views, &camera, &failure)) {
-      return finish(Status::kInitialisationFailed, failure);
+  vision::CameraIntrinsics camera;  ///< estimated, or the given ones
+  ClosedForm hand_eye;
+};
+
+/// Steps 2 and 3: the intrinsics (given, or Zhang's from the views) and each view's PnP pose,
+/// then the closed-form hand-eye start with its consistency check.
+Start startValues(const Options& options, std::vector<View>* views) {
+  Start start;
+  start.camera = options.initial_intrinsics;
+  if (options.intrinsics_mode == IntrinsicsMode::kEstimate) {
+    if (!internal::estimateIntrinsics(options.initial_intrinsics, options.refine_k3, views,
+                                      &start.camera, &start.failure)) {
+      return start;
     }
-  } else if (!internal::estimateViewPoses(camera, &views, &failure)) {
-    return finish(Status::kInitialisationFailed, failure);
+  } else if (!internal::estimateViewPoses(start.camera, views, &start.failure)) {
+    return start;
   }
   std::vector<geometry::Transform> camera_T_target;
-  for (const auto& v : views) camera_T_target.push_back(v.camera_T_target);
-  const ClosedForm start = robustClosedFormHandEye(options.mount, recorded, camera_T_target);
-  if (!start.ok) return finish(Status::kInitialisationFailed, start.failure);
+  for (const auto& v : *views) camera_T_target.push_back(v.camera_T_target);
+  start.hand_eye = robustClosedFormHandEye(options.mount, recordedPoses(*views), camera_T_target);
+  start.ok = start.hand_eye.ok;
+  if (!start.ok) start.failure = start.hand_eye.failure;
+  return start;
+}
 
-  // 4. The bundle.
-  Bundle bundle(options.mount, views, camera, start.robot_T_camera, start.robot_T_target);
-  bundle.setImpliedCorrections();
+Bundle::Settings bundleSettings(const Options& options) {
   Bundle::Settings settings;
   settings.noise = {options.pixel_sigma, options.robot_sigma_mm,
                     geometry::degToRad(options.robot_sigma_deg)};
@@ -336,128 +239,151 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
                          ? options.threads
                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   settings.max_iterations = options.max_iterations;
-  const int free_intrinsics = settings.intrinsics_free ? (options.refine_k3 ? 9 : 8) : 0;
-  const int n = static_cast<int>(views.size());
-  std::vector<char> all(static_cast<std::size_t>(n), 1);
-  std::vector<char> active = all;
-  int iterations = 0;
-  std::vector<std::string> notes;
-  // Solves that only feed the outlier flagging need not be polished.
-  constexpr double kFlaggingTolerance = 1e-4;
-  constexpr double kTolerance = 1e-10;
+  settings.function_tolerance = kTolerance;
   // Levenberg-Marquardt's default start (a 1e4 trust region) damps the first steps so much that
   // the steps then grow by 3x per iteration for many iterations; every solve here starts near
   // enough to its optimum (closed form, then warm starts) for full Gauss-Newton steps, and a
   // rejected step shrinks the region anyway.
   settings.initial_trust_region_radius = 1e10;
-  auto run = [&](const std::vector<char>& set) {
-    const internal::SolveInfo info = bundle.solve(set, settings);
-    iterations += info.iterations;
-    return info;
-  };
-  auto resolveExcluded = [&](const std::vector<char>& set) {
-    for (int i = 0; i < n; ++i) {
-      if (!set[static_cast<std::size_t>(i)]) bundle.solveCorrection(i, settings);
-    }
-  };
+  return settings;
+}
 
-  if (options.reject_outliers) {
-    // Stage 0: plain least squares without the samples the closed form found inconsistent, to
-    // bring everything (intrinsics included) near the solution; stage 1: all samples with robust
-    // losses, so that grossly wrong poses lose their pull and show as large corrections.
-    settings.function_tolerance = kFlaggingTolerance;
-    std::vector<char> consistent = all;
-    for (int i : start.inconsistent) consistent[static_cast<std::size_t>(i)] = 0;
-    if (countTrue(consistent) >= needed && !start.inconsistent.empty()) {
-      run(consistent);
-      resolveExcluded(consistent);
-    }
-    settings.robust = true;
-    run(all);
-    settings.robust = false;
-    const bool can_estimate = options.estimate_robot_sigma && n >= kMinSamplesForNoiseEstimate;
-    const NoiseModel flag_noise =
-        can_estimate ? robustNoise(bundle, settings.noise) : settings.noise;
-    const Flagging first = flagViews(bundle, all, flag_noise, options.outlier_sigma);
-    for (int i = 0; i < n; ++i)
-      active[static_cast<std::size_t>(i)] = !first.outlier[static_cast<std::size_t>(i)];
-    if (can_estimate) settings.noise = flag_noise;
+/// Step 5: a plain solve without the samples the closed form found inconsistent, to bring
+/// everything (intrinsics included) near the solution; then all samples with robust losses, so
+/// that grossly wrong poses lose their pull and show as large corrections, which are flagged.
+/// Returns the samples not flagged; with noise estimation on, the noise levels become robust
+/// estimates from the corrections.
+std::vector<char> rejectOutliers(BundleSolver* solver, const std::vector<int>& inconsistent,
+                                 const Options& options, int needed) {
+  const int n = solver->bundle.size();
+  const std::vector<char> all(static_cast<std::size_t>(n), 1);
+  solver->settings.function_tolerance = kFlaggingTolerance;
+  std::vector<char> consistent = all;
+  for (int i : inconsistent) consistent[static_cast<std::size_t>(i)] = 0;
+  if (countTrue(consistent) >= needed && !inconsistent.empty()) {
+    solver->run(consistent);
+    solver->resolveExcluded(consistent);
   }
-  settings.function_tolerance = kTolerance;
+  solver->settings.robust = true;
+  solver->run(all);
+  solver->settings.robust = false;
+  solver->settings.function_tolerance = kTolerance;
+  const bool can_estimate = options.estimate_robot_sigma && n >= kMinSamplesForNoiseEstimate;
+  const NoiseModel flag_noise =
+      can_estimate ? robustNoise(solver->bundle, solver->settings.noise) : solver->settings.noise;
+  if (can_estimate) solver->settings.noise = flag_noise;
+  return unflagged(flagViews(solver->bundle, all, flag_noise, options.outlier_sigma));
+}
 
+/// Variance components: solves on `active`, re-estimates the noise levels, until they settle.
+/// Each solve is polished (Gauss-Newton converges quadratically from a warm start, so that costs
+/// about one iteration), so the solve whose levels held is the result.
+internal::SolveInfo settleNoiseLevels(BundleSolver* solver, const std::vector<char>& active,
+                                      bool can_estimate, int free_intrinsics) {
   internal::SolveInfo last;
-  for (int round = 0; round < 4; ++round) {
-    if (countTrue(active) < needed) {
+  for (int round = 0; round < (can_estimate ? kMaxNoiseRounds : 1); ++round) {
+    last = solver->run(active);
+    if (!can_estimate) break;
+    const NoiseModel next =
+        estimateNoise(solver->bundle, active, solver->settings.noise, free_intrinsics);
+    // A few percent in the weights moves the solution by far less than its uncertainty. The
+    // levels kept are always the ones the last solve used.
+    if (relativeChange(solver->settings.noise, next) < 0.03 || round + 1 == kMaxNoiseRounds) {
+      break;
+    }
+    solver->settings.noise = next;
+  }
+  return last;
+}
+
+/// Step 6: re-solves on the inliers with settled noise levels, re-tests the excluded samples
+/// (pixels alone) and re-flags, until the inlier set is stable. Returns why it cannot go on
+/// (too few samples left), or "".
+std::string solveInliers(BundleSolver* solver, const Options& options, int needed,
+                         std::vector<char>* active, internal::SolveInfo* last) {
+  const int free_intrinsics = static_cast<int>(internal::freeIntrinsics(solver->settings).size());
+  for (int round = 0; round < kMaxInlierRounds; ++round) {
+    const int inliers = countTrue(*active);
+    if (inliers < needed) {
       std::ostringstream msg;
-      msg << countTrue(active) << " samples left after removing " << n - countTrue(active)
+      msg << inliers << " samples left after removing " << solver->bundle.size() - inliers
           << " outliers, need at least " << needed;
-      return finish(Status::kTooFewSamples, msg.str());
+      return msg.str();
     }
     const bool can_estimate =
-        options.estimate_robot_sigma && countTrue(active) >= kMinSamplesForNoiseEstimate;
+        options.estimate_robot_sigma && inliers >= kMinSamplesForNoiseEstimate;
     // The first noise levels from the robust solution rather than from the given (or crudely
     // estimated) ones: the first re-weighted solve is then already close to the final one.
     if (can_estimate && round == 0 && options.reject_outliers) {
-      settings.noise = estimateNoise(bundle, active, settings.noise, free_intrinsics);
+      solver->settings.noise =
+          estimateNoise(solver->bundle, *active, solver->settings.noise, free_intrinsics);
     }
-    // Variance components: solve, re-estimate the levels, until they settle. Each solve is
-    // polished (Gauss-Newton converges quadratically from a warm start, so that costs about one
-    // iteration), so the solve whose levels held is the result.
-    for (int vce = 0; vce < (can_estimate ? kMaxNoiseRounds : 1); ++vce) {
-      last = run(active);
-      if (!can_estimate) break;
-      const NoiseModel next = estimateNoise(bundle, active, settings.noise, free_intrinsics);
-      // A few percent in the weights moves the solution by far less than its uncertainty. The
-      // levels kept are always the ones the last solve used.
-      if (relativeChange(settings.noise, next) < 0.03 || vce + 1 == kMaxNoiseRounds) break;
-      settings.noise = next;
-    }
+    *last = settleNoiseLevels(solver, *active, can_estimate, free_intrinsics);
     if (!options.reject_outliers) break;
-    resolveExcluded(active);
-    const Flagging f = flagViews(bundle, active, settings.noise, options.outlier_sigma);
-    std::vector<char> next(static_cast<std::size_t>(n));
-    for (int i = 0; i < n; ++i)
-      next[static_cast<std::size_t>(i)] = !f.outlier[static_cast<std::size_t>(i)];
-    if (next == active) break;
-    active = next;
+    solver->resolveExcluded(*active);
+    const std::vector<char> next = unflagged(
+        flagViews(solver->bundle, *active, solver->settings.noise, options.outlier_sigma));
+    if (next == *active) break;
+    *active = next;
   }
-  if (!last.converged) {
-    return finish(Status::kNoConvergence, "the solver did not converge: " + last.message);
-  }
+  return {};
+}
 
-  // 6. Uncertainty, then the reports in input order.
-  double sigma_mm = 0, sigma_rad = 0;
-  if (bundle.cameraUncertainty(active, settings, &sigma_mm, &sigma_rad)) {
-    result.camera_sigma_mm = sigma_mm;
-    result.camera_sigma_deg = geometry::radToDeg(sigma_rad);
-  } else {
-    notes.push_back("covariance unavailable");
-  }
-  result.robot_T_camera = bundle.robotTCamera();
-  result.robot_T_target = bundle.robotTTarget();
+/// The uncertainty of both transforms from the covariance at the solution; false if singular.
+bool fillUncertainty(const BundleSolver& solver, const std::vector<char>& active, Mount mount,
+                     Result* result) {
+  internal::HandEyeCovariance covariance;
+  if (!solver.bundle.covariance(active, solver.settings, &covariance)) return false;
+  result->camera_sigma_mm = translationSigma(covariance.robot_T_camera);
+  result->camera_sigma_deg = geometry::radToDeg(rotationSigmaRad(covariance.robot_T_camera));
+  const bool eye_to_hand = mount == Mount::kEyeToHand;
+  result->camera_covariance =
+      labelCovariance(covariance.robot_T_camera, eye_to_hand ? "base_T_camera" : "flange_T_camera",
+                      eye_to_hand ? "base" : "flange");
+  result->target_covariance =
+      labelCovariance(covariance.robot_T_target, eye_to_hand ? "flange_T_target" : "base_T_target",
+                      eye_to_hand ? "flange" : "base");
+  return true;
+}
+
+void fillSolution(const BundleSolver& solver, const std::vector<char>& active,
+                  const Options& options, Result* result) {
+  const NoiseModel& noise = solver.settings.noise;
+  result->robot_T_camera = solver.bundle.robotTCamera();
+  result->robot_T_target = solver.bundle.robotTTarget();
   // Fixed intrinsics come back exactly as given; refined or estimated ones are calibrated.
-  result.camera = settings.intrinsics_free ? bundle.camera() : nominal;
-  result.robot_sigma_mm = settings.noise.robot_sigma_mm;
-  result.robot_sigma_deg = geometry::radToDeg(settings.noise.robot_sigma_rad);
-  result.pixel_sigma = settings.noise.pixel_sigma;
-  result.samples_used = countTrue(active);
-  result.outliers = n - countTrue(active);
-  result.iterations = iterations;
+  result->camera =
+      solver.settings.intrinsics_free ? solver.bundle.camera() : options.initial_intrinsics;
+  result->robot_sigma_mm = noise.robot_sigma_mm;
+  result->robot_sigma_deg = geometry::radToDeg(noise.robot_sigma_rad);
+  result->pixel_sigma = noise.pixel_sigma;
+  result->samples_used = countTrue(active);
+  result->outliers = solver.bundle.size() - countTrue(active);
+  result->iterations = solver.iterations;
+}
+
+void describeCorrection(const std::array<double, 6>& c, const NoiseModel& noise,
+                        SampleReport* report) {
+  report->pose_correction = correctionTransform(c.data());
+  report->pose_correction_mm = std::sqrt(c[3] * c[3] + c[4] * c[4] + c[5] * c[5]);
+  report->pose_correction_deg =
+      geometry::radToDeg(std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]));
+  report->pose_error_sigma = correctionChi(c, noise);
+}
+
+/// Per-sample reports (in input order) and the RMS over the inliers.
+void fillSampleReports(const BundleSolver& solver, const std::vector<View>& views,
+                       const std::vector<char>& active, Result* result) {
   double sum_sq = 0;
   int points = 0;
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < solver.bundle.size(); ++i) {
     const auto k = static_cast<std::size_t>(i);
-    const auto s = bundle.stats(i, settings.noise, false);
-    SampleReport& report = result.samples[static_cast<std::size_t>(views[k].input_index)];
+    const auto s = solver.bundle.stats(i, solver.settings.noise, false);
+    SampleReport& report = result->samples[static_cast<std::size_t>(views[k].input_index)];
     report.outlier = !active[k];
     report.rms_px = s.rms();
     report.max_px = s.max_px;
-    const auto& c = bundle.correction(i);
-    report.pose_correction = correctionTransform(c.data());
-    report.pose_correction_mm = std::sqrt(c[3] * c[3] + c[4] * c[4] + c[5] * c[5]);
-    report.pose_correction_deg =
-        geometry::radToDeg(std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]));
-    report.pose_error_sigma = correctionChi(c, settings.noise);
+    describeCorrection(solver.bundle.correction(i), solver.settings.noise, &report);
     if (active[k]) {
       sum_sq += s.sum_squared_px;
       points += s.points;
@@ -469,12 +395,71 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
       report.note = note.str();
     }
   }
-  result.rms_px = points > 0 ? std::sqrt(sum_sq / points) : 0;
+  result->rms_px = points > 0 ? std::sqrt(sum_sq / points) : 0;
+}
+
+/// Step 7: uncertainty, solution and sample reports; returns the summary message.
+std::string fillReport(const BundleSolver& solver, const std::vector<View>& views,
+                       const std::vector<char>& active, const Options& options, Result* result) {
+  const bool have_covariance = fillUncertainty(solver, active, options.mount, result);
+  fillSolution(solver, active, options, result);
+  fillSampleReports(solver, views, active, result);
   std::ostringstream msg;
-  msg << result.samples_used << " of " << result.samples_total << " samples used, "
-      << result.outliers << " outliers, rms " << result.rms_px << " px";
-  for (const auto& note : notes) msg << "; " << note;
-  return finish(Status::kSuccess, msg.str());
+  msg << result->samples_used << " of " << result->samples_total << " samples used, "
+      << result->outliers << " outliers, rms " << result->rms_px << " px";
+  if (!have_covariance) msg << "; covariance unavailable";
+  return msg.str();
+}
+
+}  // namespace
+
+Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
+                 const std::vector<Sample>& samples, const Options& options) {
+  const Clocks started;
+  Result result = blankResult(samples, options.mount);
+  auto finish = [&](Status status, std::string message) {
+    return finished(std::move(result), status, std::move(message), started);
+  };
+  if (std::string problem = optionsProblem(options); !problem.empty()) {
+    return finish(Status::kInitialisationFailed, std::move(problem));
+  }
+  // 1. Usable samples, in a canonical order, with rotations about two non-parallel axes.
+  std::vector<View> views = usableViews(object_points, samples, &result.samples);
+  const int needed = samplesNeeded(options);
+  if (static_cast<int>(views.size()) < needed) {
+    return finish(Status::kTooFewSamples,
+                  tooFewUsable(views.size(), samples.size(), needed, options));
+  }
+  const MotionCheck motion = checkMotion(recordedPoses(views));
+  if (!motion.ok) return finish(Status::kDegenerateMotion, motion.message);
+
+  // 2./3. Intrinsics and per-view poses, then the closed-form hand-eye start.
+  const Start start = startValues(options, &views);
+  if (!start.ok) return finish(Status::kInitialisationFailed, start.failure);
+
+  // 4. The bundle, from the closed form, each correction starting at what its PnP pose implies.
+  Bundle bundle(options.mount, views, start.camera, start.hand_eye.robot_T_camera,
+                start.hand_eye.robot_T_target);
+  bundle.setImpliedCorrections();
+  BundleSolver solver{bundle, bundleSettings(options)};
+
+  // 5. Robust solve and a first flagging of outliers.
+  std::vector<char> active(views.size(), 1);
+  if (options.reject_outliers) {
+    active = rejectOutliers(&solver, start.hand_eye.inconsistent, options, needed);
+  }
+  // 6. Re-solve on the inliers with re-estimated noise levels, until the inlier set is stable.
+  internal::SolveInfo last;
+  if (std::string problem = solveInliers(&solver, options, needed, &active, &last);
+      !problem.empty()) {
+    return finish(Status::kTooFewSamples, std::move(problem));
+  }
+  if (!last.converged) {
+    return finish(Status::kNoConvergence, "the solver did not converge: " + last.message);
+  }
+  // 7. Covariance, then the reports in input order.
+  std::string summary = fillReport(solver, views, active, options, &result);
+  return finish(Status::kSuccess, std::move(summary));
 }
 
 }  // namespace pickcell::calibration

@@ -13,12 +13,14 @@
 // with a prior of robot_sigma_deg / robot_sigma_mm per axis, solved jointly with the pixels
 // (weighted by pixel_sigma). robot_sigma_mm = robot_sigma_deg = 0 treats the records as exact.
 //
-// Pipeline: validate (>= 4 points per sample, >= 3 samples, 6 for kEstimate; rotations about
-// two non-parallel axes) -> intrinsics start (given, or Zhang from the views) -> PnP per view ->
-// closed form (OpenCV Shah) with a median consistency check -> bundle with robust losses ->
-// flag samples whose correction exceeds outlier_sigma (or whose RMS is far above the typical)
-// -> re-solve on the inliers, re-estimating the noise levels by variance components -> re-test
-// the excluded samples (pixels alone) and repeat until the inlier set is stable -> covariance.
+// Pipeline (the steps of calibrate()): validate the options; 1. keep the usable samples (>= 4
+// points; >= 3 samples, 6 for kEstimate) in a canonical order, with rotations about two
+// non-parallel axes; 2. the intrinsics start (given, or Zhang from the views) and PnP per view;
+// 3. the closed form (OpenCV Shah) with a median consistency check; 4. the bundle from there;
+// 5. a solve with robust losses, flagging samples whose correction exceeds outlier_sigma (or whose
+// RMS is far above the typical); 6. re-solve on the inliers, re-estimating the noise levels by
+// variance components, re-test the excluded samples (pixels alone) and repeat until the inlier
+// set is stable; 7. the covariance and the reports.
 // Samples are processed in a canonical order, so the result does not depend on input order.
 #pragma once
 
@@ -28,6 +30,7 @@
 
 #include <Eigen/Core>
 
+#include "calibration/covariance.hpp"
 #include "geometry/mount.hpp"
 #include "geometry/transform.hpp"
 #include "vision/camera_model.hpp"
@@ -127,6 +130,11 @@ struct Result {
   /// the expected RMS of the 3-D position error and of the rotation error angle.
   double camera_sigma_mm = 0;
   double camera_sigma_deg = 0;
+  /// The same uncertainty per axis, with correlations (see covariance.hpp for the axes):
+  /// robot_T_camera's (base_T_camera, or flange_T_camera eye-in-hand) and robot_T_target's
+  /// (flange_T_target, or base_T_target). `available` is false when camera_sigma_* are 0.
+  LabelledCovariance camera_covariance;
+  LabelledCovariance target_covariance;
   double solve_seconds = 0;  ///< wall-clock time of calibrate()
   /// CPU time of the process during calibrate(), all threads (so also any other thread of the
   /// caller's process running meanwhile): the work done, independent of the machine's load.

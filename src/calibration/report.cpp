@@ -1,196 +1,52 @@
 #include "calibration/report.hpp"
 
-#include <charconv>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <string_view>
 
 #include "calibration/dataset.hpp"
 #include "geometry/pose_convention.hpp"
+#include "io/yaml_write.hpp"
 
 namespace pickcell::calibration::report {
 namespace {
 
-// Length in bytes of the valid UTF-8 sequence at s[i], 0 if invalid.
-std::size_t utf8Length(std::string_view s, std::size_t i) {
-  const auto byte = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
-  const unsigned char c = byte(i);
-  std::size_t n = 0;
-  unsigned min = 0;
-  unsigned code = 0;
-  if (c < 0x80) return 1;
-  if ((c & 0xE0) == 0xC0) {
-    n = 2, min = 0x80, code = c & 0x1Fu;
-  } else if ((c & 0xF0) == 0xE0) {
-    n = 3, min = 0x800, code = c & 0x0Fu;
-  } else if ((c & 0xF8) == 0xF0) {
-    n = 4, min = 0x10000, code = c & 0x07u;
-  } else {
-    return 0;
-  }
-  if (i + n > s.size()) return 0;
-  for (std::size_t k = 1; k < n; ++k) {
-    if ((byte(i + k) & 0xC0) != 0x80) return 0;
-    code = (code << 6) | (byte(i + k) & 0x3Fu);
-  }
-  if (code < min || code > 0x10FFFF || (code >= 0xD800 && code <= 0xDFFF)) return 0;
-  return n;
-}
+// The calibration file: top-level keys and their values are blocks, anything deeper one line.
+constexpr int kCalibrationBlockLevels = 2;
 
-void indentTo(std::string& out, int indent) {
-  out.append(static_cast<std::size_t>(indent), ' ');
-}
-
-bool isContainer(const Value& v) {
-  return v.kind() == Value::Kind::kList || v.kind() == Value::Kind::kMap;
-}
-
-std::string scalarText(const Value& v) {
-  switch (v.kind()) {
-    case Value::Kind::kNull:
-      return "null";
-    case Value::Kind::kBool:
-      return v.asBool() ? "true" : "false";
-    case Value::Kind::kNumber:
-      return std::isfinite(v.asNumber()) ? numberText(v.asNumber()) : "null";
-    case Value::Kind::kInteger:
-      return std::to_string(v.asInteger());
-    case Value::Kind::kText:
-      return quoted(v.asText());
-    default:
-      return "";
-  }
-}
-
-void writeJson(const Value& v, int indent, std::string& out) {
-  if (v.kind() == Value::Kind::kList) {
-    if (v.items().empty()) {
-      out += "[]";
-      return;
-    }
-    // Lists of scalars stay on one line: matrices read better that way.
-    bool scalars = true;
-    for (const auto& item : v.items()) scalars = scalars && !isContainer(item);
-    out += "[";
-    for (std::size_t i = 0; i < v.items().size(); ++i) {
-      if (i > 0) out += ",";
-      if (scalars) {
-        if (i > 0) out += " ";
-      } else {
-        out += "\n";
-        indentTo(out, indent + 2);
-      }
-      writeJson(v.items()[i], indent + 2, out);
-    }
-    if (!scalars) {
-      out += "\n";
-      indentTo(out, indent);
-    }
-    out += "]";
-    return;
-  }
-  if (v.kind() == Value::Kind::kMap) {
-    if (v.entries().empty()) {
-      out += "{}";
-      return;
-    }
-    out += "{";
-    for (std::size_t i = 0; i < v.entries().size(); ++i) {
-      out += i > 0 ? ",\n" : "\n";
-      indentTo(out, indent + 2);
-      out += quoted(v.entries()[i].first) + ": ";
-      writeJson(v.entries()[i].second, indent + 2, out);
-    }
-    out += "\n";
-    indentTo(out, indent);
-    out += "}";
-    return;
-  }
-  out += scalarText(v);
-}
-
-// One-line YAML flow form: {key: value, ...} / [a, b].
-void writeFlow(const Value& v, std::string& out) {
-  if (v.kind() == Value::Kind::kList) {
-    out += "[";
-    for (std::size_t i = 0; i < v.items().size(); ++i) {
-      if (i > 0) out += ", ";
-      writeFlow(v.items()[i], out);
-    }
-    out += "]";
-  } else if (v.kind() == Value::Kind::kMap) {
-    out += "{";
-    for (std::size_t i = 0; i < v.entries().size(); ++i) {
-      if (i > 0) out += ", ";
-      out += v.entries()[i].first + ": ";
-      writeFlow(v.entries()[i].second, out);
-    }
-    out += "}";
-  } else {
-    out += scalarText(v);
-  }
-}
-
-bool inlineInYaml(const Value& v) {
-  if (!isContainer(v)) return true;
-  if (v.flow()) return true;
-  if (v.kind() == Value::Kind::kList) {
-    if (v.items().empty()) return true;
-    for (const auto& item : v.items()) {
-      if (isContainer(item)) return false;
-    }
-    return true;  // a list of scalars
-  }
-  return v.entries().empty();
-}
-
-void writeYamlBlock(const Value& v, int indent, std::string& out);
-
-void writeYamlMap(const Value& v, int indent, std::string& out, bool first_line_indented) {
-  bool first = true;
-  for (const auto& [key, child] : v.entries()) {
-    if (!first || first_line_indented) indentTo(out, indent);
-    first = false;
-    out += key + ":";
-    if (inlineInYaml(child)) {
-      out += " ";
-      writeFlow(child, out);
-      out += "\n";
-    } else {
-      out += "\n";
-      writeYamlBlock(child, indent + 2, out);
-    }
-  }
-}
-
-void writeYamlBlock(const Value& v, int indent, std::string& out) {
-  if (v.kind() == Value::Kind::kMap) {
-    writeYamlMap(v, indent, out, true);
-    return;
-  }
-  for (const auto& item : v.items()) {
-    indentTo(out, indent);
-    out += "- ";
-    if (inlineInYaml(item)) {
-      writeFlow(item, out);
-      out += "\n";
-    } else if (item.kind() == Value::Kind::kMap) {
-      writeYamlMap(item, indent + 2, out, false);
-    } else {
-      out += "\n";
-      writeYamlBlock(item, indent + 2, out);
-    }
-  }
-}
-
-Value xyzRpyValue(const geometry::Transform& a_T_b) {
+Document xyzRpyValue(const geometry::Transform& a_T_b) {
   const geometry::XyzRpy p = geometry::toXyzMmRpyDeg(a_T_b);
-  Value v = Value::map(true);
-  v.add("x", Value::number(p.x_mm)).add("y", Value::number(p.y_mm)).add("z", Value::number(p.z_mm));
-  v.add("roll", Value::number(p.roll_deg))
-      .add("pitch", Value::number(p.pitch_deg))
-      .add("yaw", Value::number(p.yaw_deg));
+  return {{"x", p.x_mm},        {"y", p.y_mm},          {"z", p.z_mm},
+          {"roll", p.roll_deg}, {"pitch", p.pitch_deg}, {"yaw", p.yaw_deg}};
+}
+
+Document sampleValue(const SampleRecord& s) {
+  Document v = {{"image", s.image}, {"status", std::string(sampleStatusName(s.status))}};
+  if (!s.reason.empty()) v["reason"] = s.reason;
+  if (s.status != SampleStatus::kRejected) {
+    v["rms_px"] = s.rms_px;
+    v["max_px"] = s.max_px;
+    v["correction_mm"] = s.correction_mm;
+    v["correction_deg"] = s.correction_deg;
+    v["error_sigma"] = s.error_sigma;
+  }
   return v;
+}
+
+Document verifiedSampleValue(const VerifiedSample& s) {
+  const PoseError& e = s.error;
+  return {{"image", s.image},
+          {"x", e.x_mm},
+          {"y", e.y_mm},
+          {"z", e.z_mm},
+          {"roll", e.roll_deg},
+          {"pitch", e.pitch_deg},
+          {"yaw", e.yaw_deg},
+          {"position_mm", e.position_mm},
+          {"rotation_deg", e.rotation_deg},
+          {"pnp_rms_px", s.pnp_rms_px},
+          {"recorded", xyzRpyValue(s.recorded)},
+          {"predicted", xyzRpyValue(s.predicted)}};
 }
 
 std::string fixed(double v, int decimals) {
@@ -217,237 +73,79 @@ std::string poseLine(const geometry::Transform& a_T_b) {
 
 }  // namespace
 
-Value Value::boolean(bool b) {
-  Value v;
-  v.kind_ = Kind::kBool;
-  v.bool_ = b;
-  return v;
-}
-Value Value::number(double d) {
-  Value v;
-  v.kind_ = Kind::kNumber;
-  v.number_ = d;
-  return v;
-}
-Value Value::integer(long long i) {
-  Value v;
-  v.kind_ = Kind::kInteger;
-  v.integer_ = i;
-  return v;
-}
-Value Value::text(std::string s) {
-  Value v;
-  v.kind_ = Kind::kText;
-  v.text_ = std::move(s);
-  return v;
-}
-Value Value::list(bool flow) {
-  Value v;
-  v.kind_ = Kind::kList;
-  v.flow_ = flow;
-  return v;
-}
-Value Value::map(bool flow) {
-  Value v;
-  v.kind_ = Kind::kMap;
-  v.flow_ = flow;
-  return v;
-}
-Value& Value::add(std::string key, Value value) {
-  entries_.emplace_back(std::move(key), std::move(value));
-  return *this;
-}
-Value& Value::push(Value value) {
-  items_.push_back(std::move(value));
-  return *this;
-}
-
-std::string quoted(const std::string& text) {
-  std::string out = "\"";
-  std::size_t i = 0;
-  while (i < text.size()) {
-    const unsigned char c = static_cast<unsigned char>(text[i]);
-    const std::size_t n = utf8Length(text, i);
-    if (n == 0) {
-      out += "\\ufffd";
-      ++i;
-      continue;
-    }
-    if (n > 1) {
-      out.append(text, i, n);
-      i += n;
-      continue;
-    }
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (c < 0x20 || c == 0x7F) {
-          char buffer[8];
-          std::snprintf(buffer, sizeof(buffer), "\\u%04x", c);
-          out += buffer;
-        } else {
-          out += static_cast<char>(c);
-        }
-    }
-    ++i;
-  }
-  return out + "\"";
-}
-
-std::string numberText(double value) {
-  if (!std::isfinite(value)) return "null";
-  if (value == 0) return "0";  // also turns -0 into 0
-  char buffer[64];
-  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), value);
-  std::string s(buffer, result.ptr);
-  // JSON has no "1e+20" problem, but it needs a digit before an exponent: to_chars gives that.
-  return s;
-}
-
-std::string toJson(const Value& value) {
-  std::string out;
-  writeJson(value, 0, out);
-  return out + "\n";
-}
-
-std::string toYaml(const Value& value) {
-  std::string out;
-  if (inlineInYaml(value)) {
-    writeFlow(value, out);
-    return out + "\n";
-  }
-  writeYamlBlock(value, 0, out);
-  return out;
-}
-
-Value transformValue(const geometry::Transform& a_T_b) {
-  Value matrix = Value::list(true);
+Document transformValue(const geometry::Transform& a_T_b) {
+  Document matrix = Document::array();
   for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) matrix.push(Value::number(a_T_b.matrix()(r, c)));
+    for (int c = 0; c < 4; ++c) matrix.push_back(a_T_b.matrix()(r, c));
   }
-  Value v = Value::map();
-  v.add("matrix", std::move(matrix));
-  v.add("xyz_mm_rpy_deg", xyzRpyValue(a_T_b));
-  return v;
+  return {{"matrix", std::move(matrix)}, {"xyz_mm_rpy_deg", xyzRpyValue(a_T_b)}};
 }
 
-Value cameraValue(const vision::CameraIntrinsics& camera) {
-  Value v = Value::map();
-  v.add("width", Value::integer(camera.width)).add("height", Value::integer(camera.height));
-  v.add("fx", Value::number(camera.fx)).add("fy", Value::number(camera.fy));
-  v.add("cx", Value::number(camera.cx)).add("cy", Value::number(camera.cy));
-  Value d = Value::list(true);
-  for (double k : camera.distortion) d.push(Value::number(k));
-  v.add("distortion", std::move(d));
-  v.add("calibrated", Value::boolean(camera.calibrated));
-  return v;
+Document cameraValue(const vision::CameraIntrinsics& camera) {
+  Document distortion = Document::array();
+  for (double k : camera.distortion) distortion.push_back(k);
+  return {{"width", camera.width},
+          {"height", camera.height},
+          {"fx", camera.fx},
+          {"fy", camera.fy},
+          {"cx", camera.cx},
+          {"cy", camera.cy},
+          {"distortion", std::move(distortion)},
+          {"calibrated", camera.calibrated}};
 }
 
-Value poseErrorValue(const PoseError& e) {
-  Value v = Value::map(true);
-  v.add("x", Value::number(e.x_mm)).add("y", Value::number(e.y_mm)).add("z", Value::number(e.z_mm));
-  v.add("roll", Value::number(e.roll_deg))
-      .add("pitch", Value::number(e.pitch_deg))
-      .add("yaw", Value::number(e.yaw_deg));
-  v.add("position_mm", Value::number(e.position_mm));
-  v.add("rotation_deg", Value::number(e.rotation_deg));
-  return v;
+Document poseErrorValue(const PoseError& e) {
+  return {{"x", e.x_mm},
+          {"y", e.y_mm},
+          {"z", e.z_mm},
+          {"roll", e.roll_deg},
+          {"pitch", e.pitch_deg},
+          {"yaw", e.yaw_deg},
+          {"position_mm", e.position_mm},
+          {"rotation_deg", e.rotation_deg}};
 }
 
-Value calibrationDocument(const CalibrationRecord& r) {
-  Value doc = Value::map();
-  doc.add("format", Value::text("pickcell-calibration-1"));
-  doc.add("mount", Value::text(std::string(mountName(r.mount))));
-  doc.add(std::string(cameraKey(r.mount)), transformValue(r.robot_T_camera));
-  doc.add(std::string(targetKey(r.mount)), transformValue(r.robot_T_target));
-  doc.add("camera", cameraValue(r.camera));
-  doc.add("intrinsics_mode", Value::text(std::string(intrinsicsModeName(r.intrinsics_mode))));
-  doc.add("rms_px", Value::number(r.rms_px));
-  Value counts = Value::map();
-  counts.add("total", Value::integer(r.total))
-      .add("detected", Value::integer(r.detected))
-      .add("used", Value::integer(r.used))
-      .add("outliers", Value::integer(r.outliers));
-  doc.add("counts", std::move(counts));
-  Value sigma = Value::map();
-  sigma.add("mm", Value::number(r.robot_sigma_mm)).add("deg", Value::number(r.robot_sigma_deg));
-  doc.add("robot_sigma", std::move(sigma));
-  Value uncertainty = Value::map();
-  uncertainty.add("camera_mm", Value::number(r.camera_sigma_mm))
-      .add("camera_deg", Value::number(r.camera_sigma_deg));
-  doc.add("uncertainty", std::move(uncertainty));
-  Value solver = Value::map();
-  solver.add("seconds", Value::number(r.solve_seconds))
-      .add("iterations", Value::integer(r.iterations));
-  doc.add("solver", std::move(solver));
-  doc.add("dataset", Value::text(r.dataset));
-  Value samples = Value::list();
-  for (const auto& s : r.samples) {
-    Value v = Value::map(true);
-    v.add("image", Value::text(s.image));
-    v.add("status", Value::text(std::string(sampleStatusName(s.status))));
-    if (!s.reason.empty()) v.add("reason", Value::text(s.reason));
-    if (s.status != SampleStatus::kRejected) {
-      v.add("rms_px", Value::number(s.rms_px)).add("max_px", Value::number(s.max_px));
-      v.add("correction_mm", Value::number(s.correction_mm))
-          .add("correction_deg", Value::number(s.correction_deg))
-          .add("error_sigma", Value::number(s.error_sigma));
-    }
-    samples.push(std::move(v));
-  }
-  doc.add("samples", std::move(samples));
+Document calibrationDocument(const CalibrationRecord& r) {
+  Document doc = {{"format", "pickcell-calibration-1"}, {"mount", std::string(mountName(r.mount))}};
+  doc[std::string(cameraKey(r.mount))] = transformValue(r.robot_T_camera);
+  doc[std::string(targetKey(r.mount))] = transformValue(r.robot_T_target);
+  doc["camera"] = cameraValue(r.camera);
+  doc["intrinsics_mode"] = std::string(intrinsicsModeName(r.intrinsics_mode));
+  doc["rms_px"] = r.rms_px;
+  doc["counts"] = {
+      {"total", r.total}, {"detected", r.detected}, {"used", r.used}, {"outliers", r.outliers}};
+  doc["robot_sigma"] = {{"mm", r.robot_sigma_mm}, {"deg", r.robot_sigma_deg}};
+  doc["uncertainty"] = {{"camera_mm", r.camera_sigma_mm}, {"camera_deg", r.camera_sigma_deg}};
+  doc["solver"] = {{"seconds", r.solve_seconds}, {"iterations", r.iterations}};
+  doc["dataset"] = r.dataset;
+  Document samples = Document::array();
+  for (const auto& s : r.samples) samples.push_back(sampleValue(s));
+  doc["samples"] = std::move(samples);
   return doc;
 }
 
-Value verifyDocument(const VerifyReport& report) {
-  Value doc = Value::map();
-  doc.add("mode", Value::text(report.mode));
-  if (!report.calibration.empty()) doc.add("calibration", Value::text(report.calibration));
-  doc.add("mount", Value::text(std::string(mountName(report.mount))));
-  Value samples = Value::list();
-  Value skipped = Value::list();
+std::string calibrationYaml(const CalibrationRecord& record) {
+  return io::yaml_write::toYaml(calibrationDocument(record), kCalibrationBlockLevels);
+}
+
+Document verifyDocument(const VerifyReport& report) {
+  Document doc = {{"mode", report.mode}};
+  if (!report.calibration.empty()) doc["calibration"] = report.calibration;
+  doc["mount"] = std::string(mountName(report.mount));
+  Document samples = Document::array();
+  Document skipped = Document::array();
   for (const auto& s : report.samples) {
-    if (!s.ok) {
-      Value v = Value::map(true);
-      v.add("image", Value::text(s.image)).add("reason", Value::text(s.reason));
-      skipped.push(std::move(v));
-      continue;
+    if (s.ok) {
+      samples.push_back(verifiedSampleValue(s));
+    } else {
+      skipped.push_back({{"image", s.image}, {"reason", s.reason}});
     }
-    Value v = Value::map();
-    v.add("image", Value::text(s.image));
-    const PoseError& e = s.error;
-    v.add("x", Value::number(e.x_mm))
-        .add("y", Value::number(e.y_mm))
-        .add("z", Value::number(e.z_mm));
-    v.add("roll", Value::number(e.roll_deg))
-        .add("pitch", Value::number(e.pitch_deg))
-        .add("yaw", Value::number(e.yaw_deg));
-    v.add("position_mm", Value::number(e.position_mm));
-    v.add("rotation_deg", Value::number(e.rotation_deg));
-    v.add("pnp_rms_px", Value::number(s.pnp_rms_px));
-    v.add("recorded", xyzRpyValue(s.recorded));
-    v.add("predicted", xyzRpyValue(s.predicted));
-    samples.push(std::move(v));
   }
-  doc.add("samples", std::move(samples));
-  doc.add("skipped", std::move(skipped));
-  doc.add("count", Value::integer(report.stats.count));
-  doc.add("max_abs", poseErrorValue(report.stats.max_abs));
-  doc.add("rms", poseErrorValue(report.stats.rms));
+  doc["samples"] = std::move(samples);
+  doc["skipped"] = std::move(skipped);
+  doc["count"] = report.stats.count;
+  doc["max_abs"] = poseErrorValue(report.stats.max_abs);
+  doc["rms"] = poseErrorValue(report.stats.rms);
   return doc;
 }
 
@@ -476,6 +174,10 @@ std::string calibrationSummary(const CalibrationRecord& r) {
          fixed(r.robot_sigma_deg, 4) + " deg (1 sigma)\n";
   out += "  solver           " + fixed(r.solve_seconds, 2) + " s, " + std::to_string(r.iterations) +
          " iterations\n";
+
+  for (const auto* covariance : {&r.camera_covariance, &r.target_covariance}) {
+    if (covariance->available) out += "\n" + formatCovariance(*covariance);
+  }
 
   std::size_t name_width = 5;
   for (const auto& s : r.samples) name_width = std::max(name_width, s.image.size());

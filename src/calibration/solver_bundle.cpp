@@ -13,20 +13,14 @@
 namespace pickcell::calibration::internal {
 namespace {
 
-using ViewCost = ceres::AutoDiffCostFunction<ViewReprojectionResidual, ceres::DYNAMIC, 4, 3, 4, 3,
-                                             kCorrectionSize, vision::kIntrinsicParameterCount>;
+using ViewCost = ViewReprojectionResidual::Cost;
 
 ViewCost* makeViewCost(Mount mount, const View& view, double pixel_sigma) {
-  auto* functor = new ViewReprojectionResidual(
+  return ViewReprojectionResidual::Create(
       mount == Mount::kEyeInHand,
       mount == Mount::kEyeToHand ? view.base_T_flange : view.base_T_flange.inverse(),
       view.object_points, view.image_points, pixel_sigma);
-  return new ViewCost(functor, functor->residualCount());
 }
-using CorrectionCost =
-    ceres::AutoDiffCostFunction<ViewResidualOfCorrection, ceres::DYNAMIC, kCorrectionSize>;
-using PriorCost =
-    ceres::AutoDiffCostFunction<PoseCorrectionPrior, kCorrectionSize, kCorrectionSize>;
 
 void storeTransform(const geometry::Transform& t, std::array<double, 4>* q,
                     std::array<double, 3>* translation) {
@@ -80,12 +74,8 @@ void Bundle::setImpliedCorrections() {
   const geometry::Transform x = robotTCamera();
   const geometry::Transform y = robotTTarget();
   for (std::size_t i = 0; i < views_.size(); ++i) {
-    const geometry::Transform d =
-        impliedCorrection(mount_, views_[i].base_T_flange, x, y, views_[i].camera_T_target);
-    const Eigen::AngleAxisd aa(d.linear());
-    const Eigen::Vector3d w = aa.angle() * aa.axis();
-    corrections_[i] = {
-        w.x(), w.y(), w.z(), d.translation().x(), d.translation().y(), d.translation().z()};
+    corrections_[i] = correctionOf(
+        impliedCorrection(mount_, views_[i].base_T_flange, x, y, views_[i].camera_T_target));
   }
 }
 
@@ -115,8 +105,8 @@ double* addView(ceres::Problem* problem, ProblemParts* parts, Mount mount, const
   if (correctionFree(noise)) {
     const double inverse_rad = noise.robot_sigma_rad > 0 ? 1.0 / noise.robot_sigma_rad : 0.0;
     const double inverse_mm = noise.robot_sigma_mm > 0 ? 1.0 / noise.robot_sigma_mm : 0.0;
-    problem->AddResidualBlock(new PriorCost(new PoseCorrectionPrior(inverse_rad, inverse_mm)),
-                              parts->prior_loss.get(), correction);
+    problem->AddResidualBlock(poseCorrectionPrior(inverse_rad, inverse_mm), parts->prior_loss.get(),
+                              correction);
     if (parts->correction_manifold) {
       problem->SetManifold(correction, parts->correction_manifold.get());
     }
@@ -134,10 +124,10 @@ void prepareParts(ProblemParts* parts, const Bundle::Settings& settings) {
     parts->pixel_loss = std::make_unique<ceres::HuberLoss>(5.0);
   }
   std::vector<int> fixed_intrinsics;
-  if (!settings.refine_k3) fixed_intrinsics.push_back(8);
+  if (!settings.refine_k3) fixed_intrinsics.push_back(kK3);
   if (settings.intrinsics_free && !fixed_intrinsics.empty()) {
     parts->intrinsics_manifold =
-        std::make_unique<ceres::SubsetManifold>(vision::kIntrinsicParameterCount, fixed_intrinsics);
+        std::make_unique<ceres::SubsetManifold>(kIntrinsicsSize, fixed_intrinsics);
   }
   std::vector<int> fixed_correction;
   for (int k = 0; k < 3; ++k) {
@@ -241,72 +231,108 @@ SolveInfo Bundle::solveCorrection(int view, const Settings& settings) {
   return runSolver(&problem, options);
 }
 
-bool Bundle::cameraUncertainty(const std::vector<char>& active, const Settings& settings,
-                               double* sigma_mm, double* sigma_rad) {
+std::vector<int> freeIntrinsics(const Bundle::Settings& settings) {
+  std::vector<int> free;
+  if (!settings.intrinsics_free) return free;
+  for (int k = 0; k < kIntrinsicsSize; ++k) {
+    if (k != kK3 || settings.refine_k3) free.push_back(k);
+  }
+  return free;
+}
+
+namespace {
+
+/// Tangent coordinates of the shared unknowns, in this order: camera rotation, camera
+/// translation, target rotation, target translation (3 each), then the free intrinsics.
+constexpr int kCameraTangent = 0;
+constexpr int kTargetTangent = 6;
+constexpr int kHandEyeTangentSize = 12;
+
+/// One transform's block of the shared covariance, as a PoseCovariance: translation first, and
+/// the quaternion tangent scaled to a rotation vector (ceres::QuaternionManifold's tangent delta
+/// rotates by 2 |delta|, on the left). Scaling by powers of two is exact.
+PoseCovariance poseBlock(const Eigen::MatrixXd& covariance, int offset) {
+  const int r = offset;
+  const int t = offset + 3;
+  PoseCovariance out;
+  out.topLeftCorner<3, 3>() = covariance.block<3, 3>(t, t);
+  out.topRightCorner<3, 3>() = 2.0 * covariance.block<3, 3>(t, r);
+  out.bottomLeftCorner<3, 3>() = 2.0 * covariance.block<3, 3>(r, t);
+  out.bottomRightCorner<3, 3>() = 4.0 * covariance.block<3, 3>(r, r);
+  return out;
+}
+
+}  // namespace
+
+bool Bundle::covariance(const std::vector<char>& active, const Settings& settings,
+                        HandEyeCovariance* out) const {
   // Covariance of the shared unknowns by the Schur complement of the per-view corrections:
   // S = sum_i (H_gg,i - H_gc,i A_i^-1 H_cg,i), A_i = H_cc,i + P_i, all in tangent coordinates
   // (rotation vectors for the quaternions, the free intrinsics, the free correction parts).
   // Far cheaper than a general sparse covariance, and exact for this block structure.
-  const NoiseModel& noise = settings.noise;
-  std::vector<int> free_intrinsics;
-  if (settings.intrinsics_free) {
-    for (int k = 0; k < vision::kIntrinsicParameterCount; ++k) {
-      if (k != 8 || settings.refine_k3) free_intrinsics.push_back(k);
+  const std::vector<int> free_intrinsics = freeIntrinsics(settings);
+  const int m = kHandEyeTangentSize + static_cast<int>(free_intrinsics.size());
+  Eigen::MatrixXd schur = Eigen::MatrixXd::Zero(m, m);
+  for (std::size_t i = 0; i < views_.size(); ++i) {
+    if (active[i] && !addReducedInformation(i, settings.noise, free_intrinsics, &schur)) {
+      return false;
     }
   }
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(schur);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return false;
+  const Eigen::MatrixXd shared_covariance = ldlt.solve(Eigen::MatrixXd::Identity(m, m));
+  if (!shared_covariance.allFinite()) return false;
+  out->robot_T_camera = poseBlock(shared_covariance, kCameraTangent);
+  out->robot_T_target = poseBlock(shared_covariance, kTargetTangent);
+  return true;
+}
+
+bool Bundle::addReducedInformation(std::size_t view, const NoiseModel& noise,
+                                   const std::vector<int>& free_intrinsics,
+                                   Eigen::MatrixXd* schur) const {
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const std::unique_ptr<ViewCost> cost(makeViewCost(mount_, views_[view], noise.pixel_sigma));
+  const int rows = cost->num_residuals();
+  RowMajor j_cq(rows, kQuaternionSize), j_ct(rows, kTranslationSize), j_tq(rows, kQuaternionSize),
+      j_tt(rows, kTranslationSize), j_c(rows, kCorrectionSize), j_k(rows, kIntrinsicsSize);
+  double* jacobians[] = {j_cq.data(), j_ct.data(), j_tq.data(),
+                         j_tt.data(), j_c.data(),  j_k.data()};
+  const double* parameters[] = {camera_q_.data(), camera_t_.data(),          target_q_.data(),
+                                target_t_.data(), corrections_[view].data(), intrinsics_.data()};
+  std::vector<double> residual(static_cast<std::size_t>(rows));
+  if (!cost->Evaluate(parameters, residual.data(), jacobians)) return false;
+  Eigen::Matrix<double, kQuaternionSize, 3, Eigen::RowMajor> camera_plus, target_plus;
+  const ceres::QuaternionManifold quaternion;
+  quaternion.PlusJacobian(camera_q_.data(), camera_plus.data());
+  quaternion.PlusJacobian(target_q_.data(), target_plus.data());
+  Eigen::MatrixXd j_g(rows, schur->rows());
+  j_g.middleCols(kCameraTangent, 3) = j_cq * camera_plus;
+  j_g.middleCols(kCameraTangent + 3, 3) = j_ct;
+  j_g.middleCols(kTargetTangent, 3) = j_tq * target_plus;
+  j_g.middleCols(kTargetTangent + 3, 3) = j_tt;
+  for (std::size_t k = 0; k < free_intrinsics.size(); ++k) {
+    j_g.col(kHandEyeTangentSize + static_cast<int>(k)) = j_k.col(free_intrinsics[k]);
+  }
+  *schur += j_g.transpose() * j_g;
+  // The free correction parts, with their prior information 1 / sigma^2.
   std::vector<int> free_correction;
   for (int k = 0; k < kCorrectionSize; ++k) {
     if ((k < 3 ? noise.robot_sigma_rad : noise.robot_sigma_mm) > 0) free_correction.push_back(k);
   }
-  const int m = 12 + static_cast<int>(free_intrinsics.size());
   const int nc = static_cast<int>(free_correction.size());
-  Eigen::Matrix<double, 4, 3, Eigen::RowMajor> camera_plus, target_plus;
-  ceres::QuaternionManifold quaternion;
-  quaternion.PlusJacobian(camera_q_.data(), camera_plus.data());
-  quaternion.PlusJacobian(target_q_.data(), target_plus.data());
-  Eigen::MatrixXd schur = Eigen::MatrixXd::Zero(m, m);
-  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  for (std::size_t i = 0; i < views_.size(); ++i) {
-    if (!active[i]) continue;
-    const std::unique_ptr<ViewCost> cost(makeViewCost(mount_, views_[i], noise.pixel_sigma));
-    const int rows = cost->num_residuals();
-    RowMajor j_cq(rows, 4), j_ct(rows, 3), j_tq(rows, 4), j_tt(rows, 3), j_c(rows, 6), j_k(rows, 9);
-    double* jacobians[] = {j_cq.data(), j_ct.data(), j_tq.data(),
-                           j_tt.data(), j_c.data(),  j_k.data()};
-    const double* parameters[] = {camera_q_.data(), camera_t_.data(),       target_q_.data(),
-                                  target_t_.data(), corrections_[i].data(), intrinsics_.data()};
-    std::vector<double> residual(static_cast<std::size_t>(rows));
-    if (!cost->Evaluate(parameters, residual.data(), jacobians)) return false;
-    Eigen::MatrixXd j_g(rows, m);
-    j_g.leftCols(3) = j_cq * camera_plus;
-    j_g.middleCols(3, 3) = j_ct;
-    j_g.middleCols(6, 3) = j_tq * target_plus;
-    j_g.middleCols(9, 3) = j_tt;
-    for (std::size_t k = 0; k < free_intrinsics.size(); ++k) {
-      j_g.col(12 + static_cast<int>(k)) = j_k.col(free_intrinsics[k]);
-    }
-    schur += j_g.transpose() * j_g;
-    if (nc == 0) continue;
-    Eigen::MatrixXd j_corr(rows, nc);
-    Eigen::VectorXd prior(nc);
-    for (int k = 0; k < nc; ++k) {
-      const int c = free_correction[static_cast<std::size_t>(k)];
-      j_corr.col(k) = j_c.col(c);
-      const double sigma = c < 3 ? noise.robot_sigma_rad : noise.robot_sigma_mm;
-      prior(k) = 1.0 / (sigma * sigma);
-    }
-    Eigen::MatrixXd a = j_corr.transpose() * j_corr;
-    a.diagonal() += prior;
-    const Eigen::MatrixXd h_gc = j_g.transpose() * j_corr;
-    schur -= h_gc * a.ldlt().solve(h_gc.transpose());
+  if (nc == 0) return true;
+  Eigen::MatrixXd j_corr(rows, nc);
+  Eigen::VectorXd prior(nc);
+  for (int k = 0; k < nc; ++k) {
+    const int c = free_correction[static_cast<std::size_t>(k)];
+    j_corr.col(k) = j_c.col(c);
+    const double sigma = c < 3 ? noise.robot_sigma_rad : noise.robot_sigma_mm;
+    prior(k) = 1.0 / (sigma * sigma);
   }
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(schur);
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return false;
-  const Eigen::MatrixXd covariance = ldlt.solve(Eigen::MatrixXd::Identity(m, m));
-  if (!covariance.allFinite()) return false;
-  // QuaternionManifold's tangent delta rotates by 2 |delta|.
-  *sigma_rad = 2.0 * std::sqrt(std::max(0.0, covariance.topLeftCorner<3, 3>().trace()));
-  *sigma_mm = std::sqrt(std::max(0.0, covariance.block<3, 3>(3, 3).trace()));
+  Eigen::MatrixXd a = j_corr.transpose() * j_corr;
+  a.diagonal() += prior;
+  const Eigen::MatrixXd h_gc = j_g.transpose() * j_corr;
+  *schur -= h_gc * a.ldlt().solve(h_gc.transpose());
   return true;
 }
 
@@ -324,12 +350,11 @@ ViewStats Bundle::stats(int view_index, const NoiseModel& noise, bool with_infor
   Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> jacobian(rows, 6);
   if (with_information) {
     // Only the correction's columns are needed: differentiate with respect to it alone.
-    const CorrectionCost correction_cost(
-        new ViewResidualOfCorrection(cost->functor(), camera_q_.data(), camera_t_.data(),
-                                     target_q_.data(), target_t_.data(), intrinsics_.data()),
-        rows);
+    const std::unique_ptr<ViewResidualOfCorrection::Cost> correction_cost(
+        ViewResidualOfCorrection::Create(cost->functor(), camera_q_.data(), camera_t_.data(),
+                                         target_q_.data(), target_t_.data(), intrinsics_.data()));
     double* jacobians[] = {jacobian.data()};
-    correction_cost.Evaluate(&parameters[4], residual.data(), jacobians);
+    correction_cost->Evaluate(&parameters[4], residual.data(), jacobians);
   } else {
     cost->Evaluate(parameters, residual.data(), nullptr);
   }

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "calibration/covariance.hpp"
 #include "calibration/handeye.hpp"
 #include "geometry/transform.hpp"
 #include "vision/camera_model.hpp"
@@ -61,6 +62,12 @@ struct ViewStats {
   double rms() const { return points > 0 ? std::sqrt(sum_squared_px / points) : 0.0; }
 };
 
+/// Covariance of robot_T_camera and robot_T_target, each in PoseCovariance's order and units.
+struct HandEyeCovariance {
+  PoseCovariance robot_T_camera = PoseCovariance::Zero();
+  PoseCovariance robot_T_target = PoseCovariance::Zero();
+};
+
 /// The errors-in-variables bundle: hand-eye unknowns, intrinsics and one pose correction per view.
 class Bundle {
  public:
@@ -87,10 +94,10 @@ class Bundle {
   /// Solves only view i's correction from its pixels alone, everything else held: the pose
   /// error an excluded view implies.
   SolveInfo solveCorrection(int view, const Settings& settings);
-  /// 1-sigma (sqrt of trace) of robot_T_camera's translation and rotation; false if the
-  /// covariance is unavailable.
-  bool cameraUncertainty(const std::vector<char>& active, const Settings& settings,
-                         double* sigma_mm, double* sigma_rad);
+  /// Covariance of the two hand-eye transforms over the views with active[i] true, at the
+  /// current state; false if it is unavailable (singular).
+  bool covariance(const std::vector<char>& active, const Settings& settings,
+                  HandEyeCovariance* out) const;
 
   ViewStats stats(int view, const NoiseModel& noise, bool with_information) const;
   /// Initialises every correction to the one the view's PnP pose implies.
@@ -105,6 +112,10 @@ class Bundle {
   int size() const { return static_cast<int>(views_.size()); }
 
  private:
+  bool addReducedInformation(std::size_t view, const NoiseModel& noise,
+                             const std::vector<int>& free_intrinsics,
+                             Eigen::MatrixXd* information) const;
+
   Mount mount_;
   const std::vector<View>& views_;
   int width_;
@@ -113,8 +124,34 @@ class Bundle {
   std::array<double, 3> camera_t_{};
   std::array<double, 4> target_q_{};
   std::array<double, 3> target_t_{};
-  std::array<double, 9> intrinsics_{};
+  std::array<double, vision::kIntrinsicParameterCount> intrinsics_{};
   std::vector<std::array<double, 6>> corrections_;
 };
+
+/// Indices of the intrinsics the bundle refines (none when they are held fixed).
+std::vector<int> freeIntrinsics(const Bundle::Settings& settings);
+
+// Outlier flagging and noise levels (solver_noise.cpp).
+
+/// Per view: its correction's Mahalanobis norm, its reprojection RMS and whether it is flagged.
+struct Flagging {
+  std::vector<double> chi;  ///< Mahalanobis norm of each view's correction
+  std::vector<double> rms;
+  std::vector<char> outlier;
+};
+
+/// Mahalanobis norm (6 dof) of a correction under the robot noise levels.
+double correctionChi(const std::array<double, 6>& correction, const NoiseModel& noise);
+/// Flags views whose correction is beyond `limit` sigmas, or whose reprojection RMS is beyond
+/// `limit` times the median over the `reference` views; at most a fifth of all views.
+Flagging flagViews(const Bundle& bundle, const std::vector<char>& reference,
+                   const NoiseModel& noise, double limit);
+/// Robust (median-based) robot noise levels from the corrections of all views.
+NoiseModel robustNoise(const Bundle& bundle, const NoiseModel& given);
+/// Noise levels by variance components over the active views, `free_intrinsics` refined.
+NoiseModel estimateNoise(const Bundle& bundle, const std::vector<char>& active,
+                         const NoiseModel& noise, int free_intrinsics);
+/// The largest relative change of a noise level from `a` to `b`.
+double relativeChange(const NoiseModel& a, const NoiseModel& b);
 
 }  // namespace pickcell::calibration::internal

@@ -6,6 +6,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
+#include "calibration/cost_functions.hpp"
 #include "calibration/solver_internal.hpp"
 
 namespace pickcell::calibration::internal {
@@ -108,13 +109,14 @@ bool estimateIntrinsics(const vision::CameraIntrinsics& nominal, bool refine_k3,
     *failure = "cv::calibrateCamera returned no finite intrinsics";
     return false;
   }
-  std::array<double, 9> p{};
-  p[0] = k.at<double>(0, 0);
-  p[1] = k.at<double>(1, 1);
-  p[2] = k.at<double>(0, 2);
-  p[3] = k.at<double>(1, 2);
-  for (int i = 0; i < 5 && i < static_cast<int>(dist.total()); ++i) {
-    p[static_cast<std::size_t>(4 + i)] = dist.at<double>(i);
+  std::array<double, kIntrinsicsSize> p{};
+  p[kFx] = k.at<double>(0, 0);
+  p[kFy] = k.at<double>(1, 1);
+  p[kCx] = k.at<double>(0, 2);
+  p[kCy] = k.at<double>(1, 2);
+  // OpenCV's distortion vector is k1 k2 p1 p2 k3, as the block from kK1 on.
+  for (int i = 0; kK1 + i < kIntrinsicsSize && i < static_cast<int>(dist.total()); ++i) {
+    p[static_cast<std::size_t>(kK1 + i)] = dist.at<double>(i);
   }
   *camera = vision::CameraIntrinsics::fromParameters(p, nominal.width, nominal.height, true);
   return estimateViewPoses(*camera, views, failure);

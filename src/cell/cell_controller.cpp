@@ -37,7 +37,7 @@ void CellController::start() {
   const std::lock_guard lock(lifecycle_mutex_);
   if (started_.exchange(true)) return;
   markAlive();
-  enterState(CellState::kBooting, ResultCode::kSuccess, "starting");
+  dispatch(ControllerEvent::kStart);
   cycle_thread_ = std::thread([this] { cycleLoop(); });
   heartbeat_thread_ = std::thread([this] { heartbeatLoop(); });
 }
@@ -64,19 +64,52 @@ bool CellController::loopAlive() const {
   return Clock::now() - alive <= hang_timeout_;
 }
 
-void CellController::enterState(CellState state, ResultCode fault_code, const std::string& why) {
-  bank_.publishState(state, fault_code);
-  const bool changed = !status_reported_ || state != state_.load() || fault_code != fault_code_;
-  status_reported_ = true;
-  state_.store(state);
-  fault_code_ = fault_code;
-  fault_detail_ = why;
-  if (state == CellState::kFault && fault_code == ResultCode::kCameraFault) {
-    next_probe_ = Clock::now() + options_.fault_probe_interval;
+void CellController::dispatch(ControllerEvent event) {
+  std::optional<ControllerEvent> pending = event;
+  while (pending) {
+    const Transition transition = next(mode_.load(), *pending);
+    mode_.store(transition.next);
+    if (const auto published = publishedState(transition.next)) state_.store(published->state);
+    pending = execute(transition);
   }
-  if (!changed || !hooks_.status) return;
+}
+
+std::optional<ControllerEvent> CellController::execute(const Transition& transition) {
+  using A = ControllerAction;
+  const ActionSet& actions = transition.actions;
+  const PublishedState target =
+      publishedState(transition.next).value_or(PublishedState{state_.load(), ResultCode::kSuccess});
+  std::optional<ControllerEvent> follow_up;
+  // Fault code first, so that the answer and state fault appear together with it.
+  if (actions.has(A::kPublishFaultCode)) bank_.publishState(CellState::kBusy, target.fault_code);
+  if (actions.has(A::kPublishResult)) publishCycleResult(target.state);
+  if (actions.has(A::kAnswerBusy) && !outcome_.published) answerBusy(target, request_.request_id);
+  if (actions.has(A::kAnswerCameraFault)) {
+    answerNow(target.state, ResultCode::kCameraFault, "camera fault: " + fault_detail_);
+  }
+  if (actions.has(A::kAnswerUncalibrated)) answerUncalibrated(target.state);
+  // A refused request means a newer one is waiting; the loop reads it next.
+  if (actions.has(A::kBeginRequest) && bank_.beginRequest(request_)) {
+    follow_up = ControllerEvent::kRequestAccepted;
+  }
+  if (actions.has(A::kRunCycle)) follow_up = runCycle();
+  if (actions.has(A::kBootProbe)) {
+    follow_up = options_.probe_camera_at_start ? probe(cycle_.config().grab_timeout)
+                                               : ControllerEvent::kProbeOk;
+  }
+  if (actions.has(A::kProbeCamera)) follow_up = probe(options_.probe_timeout);
+  if (actions.has(A::kPublishState)) bank_.publishState(target.state, target.fault_code);
+  if (actions.has(A::kScheduleProbe)) next_probe_ = Clock::now() + options_.fault_probe_interval;
+  if (actions.has(A::kReportStatus)) reportStatus(transition.next);
+  // kTickHeartbeat and kNotifyWatchdog belong to the heartbeat thread's events: heartbeatLoop().
+  return follow_up;
+}
+
+void CellController::reportStatus(ControllerState state) {
+  if (!hooks_.status) return;
+  const PublishedState published = publishedState(state).value_or(PublishedState{});
   std::string text;
-  switch (state) {
+  switch (published.state) {
     case CellState::kBooting:
       text = "booting";
       break;
@@ -91,71 +124,83 @@ void CellController::enterState(CellState state, ResultCode fault_code, const st
       text = "busy";
       break;
     case CellState::kFault:
-      text = "fault: " + std::string(resultCodeName(fault_code)) + (why.empty() ? "" : ": " + why);
+      text = "fault: " + std::string(resultCodeName(published.fault_code)) +
+             (fault_detail_.empty() ? "" : ": " + fault_detail_);
       break;
   }
-  hooks_.status(state, text);
+  hooks_.status(published.state, text);
 }
 
 void CellController::reportDone(const CycleOutcome& outcome) {
   if (hooks_.cycle_done) hooks_.cycle_done(outcome);
 }
 
-void CellController::boot() {
-  if (!cycle_.hasCalibration()) {
-    enterState(CellState::kFault, ResultCode::kCalibrationMissing,
-               "no calibration loaded; every request is answered calibration_missing");
-    return;
-  }
-  if (options_.probe_camera_at_start) {
-    std::string problem;
-    markAlive();
-    const bool ok = cycle_.probeCamera(cycle_.config().grab_timeout, &problem);
-    markAlive();
-    if (!ok) {
-      enterState(CellState::kFault, ResultCode::kCameraFault, problem);
-      return;
-    }
-  }
-  enterState(CellState::kReady, ResultCode::kSuccess, {});
-}
-
-void CellController::probe() {
+ControllerEvent CellController::probe(std::chrono::milliseconds timeout) {
   std::string problem;
   markAlive();
-  const bool ok = cycle_.probeCamera(options_.probe_timeout, &problem);
+  const bool ok = cycle_.probeCamera(timeout, &problem);
   markAlive();
-  if (ok) {
-    enterState(CellState::kReady, ResultCode::kSuccess, {});
-  } else {
-    fault_detail_ = problem;
-    next_probe_ = Clock::now() + options_.fault_probe_interval;
-  }
+  if (ok) return ControllerEvent::kProbeOk;
+  fault_detail_ = problem;
+  return ControllerEvent::kProbeFailed;
 }
 
 void CellController::cycleLoop() {
-  boot();
+  if (cycle_.hasCalibration()) {
+    dispatch(ControllerEvent::kBootDone);
+  } else {
+    fault_detail_ = "no calibration loaded; every request is answered calibration_missing";
+    dispatch(ControllerEvent::kCalibrationMissing);
+  }
   while (!stop_.load()) {
     markAlive();
-    auto wait = options_.idle_poll;
-    if (state_.load() == CellState::kFault && fault_code_ == ResultCode::kCameraFault) {
-      const auto now = Clock::now();
-      if (now >= next_probe_) {
-        probe();
-        continue;
-      }
-      wait = std::min(wait, std::chrono::ceil<std::chrono::milliseconds>(next_probe_ - now));
-    }
-    // seen_ starts at 0, so a request the PLC wrote before start() is served after booting.
-    const auto request = bank_.waitForRequest(seen_, wait);
-    if (!request) continue;
-    seen_ = request->generation;
-    handleRequest(*request);
+    if (const auto event = waitForEvent()) dispatch(*event);
+  }
+  dispatch(ControllerEvent::kShutdown);
+}
+
+std::optional<ControllerEvent> CellController::waitForEvent() {
+  auto wait = options_.idle_poll;
+  if (mode_.load() == ControllerState::kCameraFault) {
+    const auto now = Clock::now();
+    if (now >= next_probe_) return ControllerEvent::kProbeDue;
+    wait = std::min(wait, std::chrono::ceil<std::chrono::milliseconds>(next_probe_ - now));
+  }
+  // seen_ starts at 0, so a request the PLC wrote before start() is served after booting.
+  const auto request = bank_.waitForRequest(seen_, wait);
+  if (!request) return std::nullopt;
+  seen_ = request->generation;
+  request_ = *request;
+  return ControllerEvent::kRequestArrived;
+}
+
+ControllerEvent CellController::runCycle() {
+  markAlive();
+  outcome_ = cycle_.run(request_);
+  markAlive();
+  switch (outcome_.result.code) {
+    case ResultCode::kSuccess:
+      return ControllerEvent::kCycleSucceeded;
+    case ResultCode::kCameraFault:
+      fault_detail_ = outcome_.detail;
+      return ControllerEvent::kCameraLost;
+    default:
+      return ControllerEvent::kCycleFailed;
   }
 }
 
-void CellController::answerNow(const PlcRequest& request, ResultCode code,
-                               const std::string& detail) {
+void CellController::publishCycleResult(CellState next_state) {
+  const PublishOutcome published = bank_.publishResult(outcome_.result, next_state);
+  outcome_.published = published != PublishOutcome::kStale;
+  if (published == PublishOutcome::kEncodingFailed) {
+    outcome_.detail = "setpoint not encodable in the register format; published as internal_error";
+    outcome_.result.code = ResultCode::kInternalError;
+  }
+  reportDone(outcome_);
+}
+
+void CellController::answerNow(CellState state, ResultCode code, const std::string& detail) {
+  const PlcRequest& request = request_;
   CycleOutcome outcome;
   outcome.result.response_id = request.request_id;
   outcome.result.generation = request.generation;
@@ -164,12 +209,18 @@ void CellController::answerNow(const PlcRequest& request, ResultCode code,
   outcome.result.job = request.job;
   outcome.detail = detail;
   // A stale publish means a newer request is already waiting; the loop answers it next.
-  outcome.published = bank_.publishResult(outcome.result, state_.load()) != PublishOutcome::kStale;
+  outcome.published = bank_.publishResult(outcome.result, state) != PublishOutcome::kStale;
   reportDone(outcome);
 }
 
-void CellController::answerBusy(CellState next_state, ResultCode fault_code,
-                                std::uint16_t running_id) {
+void CellController::answerUncalibrated(CellState state) {
+  // The cycle answers without grabbing (command, job, then calibration).
+  CycleOutcome outcome = cycle_.run(request_);
+  outcome.published = bank_.publishResult(outcome.result, state) != PublishOutcome::kStale;
+  reportDone(outcome);
+}
+
+void CellController::answerBusy(PublishedState next_state, std::uint16_t running_id) {
   for (int attempt = 0; attempt < kMaxBusyAnswers; ++attempt) {
     const PlcRequest latest = bank_.readRequest();
     CycleOutcome busy;
@@ -180,7 +231,7 @@ void CellController::answerBusy(CellState next_state, ResultCode fault_code,
     busy.result.job = latest.job;
     busy.detail = "request " + std::to_string(latest.request_id) + " arrived while request " +
                   std::to_string(running_id) + " was running";
-    if (bank_.publishResult(busy.result, next_state) != PublishOutcome::kStale) {
+    if (bank_.publishResult(busy.result, next_state.state) != PublishOutcome::kStale) {
       busy.published = true;
       seen_ = latest.generation;
       reportDone(busy);
@@ -188,51 +239,13 @@ void CellController::answerBusy(CellState next_state, ResultCode fault_code,
     }
   }
   // Still changing: leave the newest request unseen so the loop serves it normally.
-  bank_.publishState(next_state, fault_code);
+  bank_.publishState(next_state.state, next_state.fault_code);
 }
 
-void CellController::handleRequest(const PlcRequest& request) {
-  if (state_.load() == CellState::kFault) {
-    if (fault_code_ == ResultCode::kCameraFault) {
-      answerNow(request, ResultCode::kCameraFault, "camera fault: " + fault_detail_);
-      return;
-    }
-    // No calibration: the cycle answers without grabbing (command, job, then calibration).
-    CycleOutcome outcome = cycle_.run(request);
-    outcome.published =
-        bank_.publishResult(outcome.result, CellState::kFault) != PublishOutcome::kStale;
-    reportDone(outcome);
-    return;
-  }
-
-  if (!bank_.beginRequest(request)) return;  // a newer request is waiting; the loop reads it
-  state_.store(CellState::kBusy);
-  markAlive();
-  CycleOutcome outcome = cycle_.run(request);
-  markAlive();
-
-  const bool camera_lost = outcome.result.code == ResultCode::kCameraFault;
-  const CellState next_state = camera_lost ? CellState::kFault : CellState::kReady;
-  const ResultCode fault_code = camera_lost ? ResultCode::kCameraFault : ResultCode::kSuccess;
-  // Set fault_code first so that the answer and state fault appear together with it.
-  if (camera_lost) bank_.publishState(CellState::kBusy, fault_code);
-  const PublishOutcome published = bank_.publishResult(outcome.result, next_state);
-  outcome.published = published != PublishOutcome::kStale;
-  if (published == PublishOutcome::kEncodingFailed) {
-    outcome.detail = "setpoint not encodable in the register format; published as internal_error";
-    outcome.result.code = ResultCode::kInternalError;
-  }
-  reportDone(outcome);
-  if (!outcome.published) answerBusy(next_state, fault_code, request.request_id);
-
-  if (camera_lost) {
-    enterState(CellState::kFault, ResultCode::kCameraFault, outcome.detail);
-  } else {
-    state_.store(CellState::kReady);
-  }
-}
-
+// The heartbeat thread raises kHeartbeatDue and kWatchdogDue only while the cycle loop is alive,
+// and carries out their actions itself (the cycle thread's state is not touched here).
 void CellController::heartbeatLoop() {
+  using A = ControllerAction;
   const std::chrono::milliseconds period{bank_.options().heartbeat_period_ms};
   auto next_tick = Clock::now();
   auto next_watchdog = Clock::now();
@@ -241,12 +254,15 @@ void CellController::heartbeatLoop() {
     const auto now = Clock::now();
     const bool alive = loopAlive();
     if (now >= next_tick) {
-      if (alive) bank_.tickHeartbeat();
+      if (alive && heartbeatActions(ControllerEvent::kHeartbeatDue).has(A::kTickHeartbeat)) {
+        bank_.tickHeartbeat();
+      }
       next_tick += period;
       if (next_tick <= now) next_tick = now + period;  // no burst of ticks after a stall
     }
     if (now >= next_watchdog) {
-      if (alive && hooks_.watchdog) {
+      const bool notify = heartbeatActions(ControllerEvent::kWatchdogDue).has(A::kNotifyWatchdog);
+      if (alive && notify && hooks_.watchdog) {
         lock.unlock();
         hooks_.watchdog();
         lock.lock();

@@ -19,6 +19,9 @@
 // has not reported progress for hang_timeout (a cycle stuck in a driver), so the PLC sees a
 // stalled heartbeat and systemd's watchdog restarts the service. They keep running in fault:
 // fault means "alive, cannot pick", a stalled heartbeat means "dead or hung".
+//
+// Every transition comes from the one pure function next() (controller_transitions.hpp, with the
+// whole table); this class turns what happens into events and carries out the actions.
 #pragma once
 
 #include <atomic>
@@ -26,9 +29,11 @@
 #include <condition_variable>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 
+#include "cell/controller_transitions.hpp"
 #include "cell/pick_cycle.hpp"
 #include "cell/register_bank.hpp"
 
@@ -92,12 +97,24 @@ class CellController {
 
   void cycleLoop();
   void heartbeatLoop();
-  void boot();
-  void handleRequest(const PlcRequest& request);
-  void answerNow(const PlcRequest& request, ResultCode code, const std::string& detail);
-  void answerBusy(CellState next_state, ResultCode fault_code, std::uint16_t running_id);
-  void probe();
-  void enterState(CellState state, ResultCode fault_code, const std::string& why);
+  /// Applies next() to the event, then each follow-up event the actions report, to completion.
+  void dispatch(ControllerEvent event);
+  /// Carries out one transition's actions in ControllerAction order; returns the follow-up event.
+  std::optional<ControllerEvent> execute(const Transition& transition);
+  /// The idle loop's next event: a due probe or a new request (nullopt: nothing within idle_poll).
+  std::optional<ControllerEvent> waitForEvent();
+  ControllerEvent runCycle();
+  ControllerEvent probe(std::chrono::milliseconds timeout);
+  void publishCycleResult(CellState next_state);
+  /// Answers request_ with `code` at once, publishing `state` with it.
+  void answerNow(CellState state, ResultCode code, const std::string& detail);
+  void answerUncalibrated(CellState state);
+  void answerBusy(PublishedState next, std::uint16_t running_id);
+  void reportStatus(ControllerState state);
+  /// The actions next() gives the heartbeat thread's event in the current state.
+  ActionSet heartbeatActions(ControllerEvent event) const {
+    return next(mode_.load(), event).actions;
+  }
   void markAlive() { alive_at_.store(Clock::now().time_since_epoch().count()); }
   bool loopAlive() const;
   void reportDone(const CycleOutcome& outcome);
@@ -110,12 +127,14 @@ class CellController {
 
   std::atomic<bool> stop_{false};
   std::atomic<bool> started_{false};
+  std::atomic<ControllerState> mode_{ControllerState::kBooting};  // written by dispatch() only
   std::atomic<CellState> state_{CellState::kBooting};
-  ResultCode fault_code_ = ResultCode::kSuccess;  // cycle thread only
-  std::string fault_detail_;                      // cycle thread only
-  Clock::time_point next_probe_{};                // cycle thread only
-  std::uint64_t seen_ = 0;                        // cycle thread only: last handled generation
-  bool status_reported_ = false;                  // start(), then cycle thread only
+  // Written by start() before the threads exist, then by the cycle thread only:
+  std::string fault_detail_;        // why the cell is in fault (status line, kCameraFault answers)
+  Clock::time_point next_probe_{};  // camera fault: when to probe next
+  std::uint64_t seen_ = 0;          // last handled request generation
+  PlcRequest request_;              // the request being handled
+  CycleOutcome outcome_;            // the last cycle's outcome
   std::atomic<Clock::rep> alive_at_{0};
 
   std::mutex lifecycle_mutex_;  // start/stop

@@ -7,6 +7,7 @@
 #include <set>
 #include <utility>
 
+#include "cell/pick_chain.hpp"
 #include "io/errors.hpp"
 #include "vision/detector.hpp"
 #include "vision/pnp.hpp"
@@ -30,12 +31,6 @@ bool isRigid(const geometry::Transform& t) {
   const geometry::Matrix3 r = t.linear();
   return (r.transpose() * r - geometry::Matrix3::Identity()).norm() < 1e-6 && r.determinant() > 0 &&
          m.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1));
-}
-
-std::string vec3Text(const Eigen::Vector3d& v) {
-  char text[96];
-  std::snprintf(text, sizeof text, "(%.1f, %.1f, %.1f)", v.x(), v.y(), v.z());
-  return text;
 }
 
 std::string num(double value, int decimals) {
@@ -66,7 +61,7 @@ void validateTarget(const vision::TargetSpec& target, const std::string& key,
   }
 }
 
-void validateConfig(const PickCycleConfig& config, const FrameSource& frames) {
+void validateJobs(const PickCycleConfig& config) {
   const std::string& file = config.source;
   if (config.jobs.empty()) throw InputError(file, 0, "jobs", "at least one job is expected");
   std::set<std::uint16_t> ids;
@@ -81,47 +76,40 @@ void validateConfig(const PickCycleConfig& config, const FrameSource& frames) {
       throw InputError(file, 0, jobKey(i, "work_T_flange"), "expected a rigid transform");
     }
   }
-  const Workspace& ws = config.workspace;
-  if (!ws.min_mm.allFinite()) throw InputError(file, 0, "workspace.min_mm", "expected numbers");
-  if (!ws.max_mm.allFinite()) throw InputError(file, 0, "workspace.max_mm", "expected numbers");
-  for (int axis = 0; axis < 3; ++axis) {
-    if (!(ws.min_mm[axis] < ws.max_mm[axis])) {
-      throw InputError(file, 0, "workspace.max_mm",
-                       "expected max > min on every axis (min " + vec3Text(ws.min_mm) + ", max " +
-                           vec3Text(ws.max_mm) + ")");
-    }
+}
+
+void validateCalibration(const CellCalibration& calibration, const FrameSource& frames,
+                         const std::string& file) {
+  const vision::CameraIntrinsics& camera = calibration.camera;
+  if (camera.width <= 0 || camera.height <= 0 || !(camera.fx > 0) || !(camera.fy > 0)) {
+    throw InputError(file, 0, "calibration.camera",
+                     "expected a positive image size and focal lengths");
   }
-  if (!(ws.max_tilt_deg >= 0 && ws.max_tilt_deg <= 180)) {
-    throw InputError(file, 0, "workspace.max_tilt_deg", "expected 0 .. 180 degrees");
+  // A calibration for another image size belongs to another camera or mode: refuse to start
+  // rather than answer every request with a wrong setpoint.
+  if (frames.width() > 0 && frames.height() > 0 &&
+      (frames.width() != camera.width || frames.height() != camera.height)) {
+    throw InputError(file, 0, "calibration.camera",
+                     "the calibration is for " + std::to_string(camera.width) + "x" +
+                         std::to_string(camera.height) + " images but the camera delivers " +
+                         std::to_string(frames.width()) + "x" + std::to_string(frames.height()));
   }
-  if (!ws.tool_down.allFinite() || !(ws.tool_down.norm() > 1e-9)) {
-    throw InputError(file, 0, "workspace.tool_down", "expected a non-zero direction");
+  if (!isRigid(calibration.base_T_camera)) {
+    throw InputError(file, 0, "calibration.base_T_camera", "expected a rigid transform");
   }
+}
+
+void validateConfig(const PickCycleConfig& config, const FrameSource& frames) {
+  const std::string& file = config.source;
+  validateJobs(config);
+  validate(config.workspace, file);
   if (config.grab_timeout.count() <= 0) {
-    throw InputError(file, 0, "grab_timeout_ms", "expected > 0 ms");
+    throw InputError(file, 0, "cycle.grab_timeout_ms", "expected > 0 ms");
   }
   if (!(config.max_reprojection_rms_px > 0)) {
-    throw InputError(file, 0, "max_reprojection_rms_px", "expected > 0 px");
+    throw InputError(file, 0, "cycle.max_reprojection_rms_px", "expected > 0 px");
   }
-  if (config.calibration) {
-    const vision::CameraIntrinsics& camera = config.calibration->camera;
-    if (camera.width <= 0 || camera.height <= 0 || !(camera.fx > 0) || !(camera.fy > 0)) {
-      throw InputError(file, 0, "calibration.camera",
-                       "expected a positive image size and focal lengths");
-    }
-    // A calibration for another image size belongs to another camera or mode: refuse to start
-    // rather than answer every request with a wrong setpoint.
-    if (frames.width() > 0 && frames.height() > 0 &&
-        (frames.width() != camera.width || frames.height() != camera.height)) {
-      throw InputError(file, 0, "calibration.camera",
-                       "the calibration is for " + std::to_string(camera.width) + "x" +
-                           std::to_string(camera.height) + " images but the camera delivers " +
-                           std::to_string(frames.width()) + "x" + std::to_string(frames.height()));
-    }
-    if (!isRigid(config.calibration->base_T_camera)) {
-      throw InputError(file, 0, "calibration.base_T_camera", "expected a rigid transform");
-    }
-  }
+  if (config.calibration) validateCalibration(*config.calibration, frames, file);
 }
 
 std::string frameStatusText(Frame::Status status) {
@@ -178,96 +166,98 @@ CycleOutcome PickCycle::run(const PlcRequest& request) {
   out.result.generation = request.generation;
   out.result.command = request.command;
   out.result.job = request.job;
-  auto finish = [&](ResultCode code, std::string detail) -> CycleOutcome {
-    out.result.code = code;
-    out.detail = std::move(detail);
-    if (code != ResultCode::kSuccess) out.result.base_T_flange = geometry::Transform::Identity();
-    out.result.cycle_time_ms = static_cast<std::uint32_t>(std::lround(msSince(start)));
-    return out;
-  };
-
+  Step stop;
   try {
-    if (request.command != static_cast<std::uint16_t>(Command::kLocateAndPick)) {
-      return finish(ResultCode::kUnknownCommand, "command " + std::to_string(request.command) +
-                                                     " is not known (1 = " + "locate-and-pick)");
-    }
-    const Job* job = findJob(request.job);
-    if (job == nullptr) {
-      return finish(ResultCode::kUnknownJob,
-                    "job " + std::to_string(request.job) + " is not configured");
-    }
-    const std::size_t job_index = static_cast<std::size_t>(job - config_.jobs.data());
-    if (!config_.calibration) {
-      return finish(ResultCode::kCalibrationMissing, "no calibration loaded");
-    }
-    const CellCalibration& calibration = *config_.calibration;
-
-    const auto grab_start = Clock::now();
-    const Frame frame = frames_.grab(config_.grab_timeout);
-    out.grab_ms = msSince(grab_start);
-    if (const std::string problem = frameProblem(frame); !problem.empty()) {
-      return finish(frame.status == Frame::Status::kOk && !frame.image.empty()
-                        ? ResultCode::kInternalError
-                        : ResultCode::kCameraFault,
-                    problem);
-    }
-    if (frame.image.cols != calibration.camera.width ||
-        frame.image.rows != calibration.camera.height) {
-      return finish(ResultCode::kCalibrationMissing,
-                    "frame is " + std::to_string(frame.image.cols) + "x" +
-                        std::to_string(frame.image.rows) + " but the calibration is for " +
-                        std::to_string(calibration.camera.width) + "x" +
-                        std::to_string(calibration.camera.height));
-    }
-
-    const auto detect_start = Clock::now();
-    const vision::Detection detection = vision::detectTarget(frame.image, job->target);
-    out.detect_ms = msSince(detect_start);
-    if (!detection.found) {
-      return finish(ResultCode::kTargetNotFound,
-                    "job " + std::to_string(job->id) + " target not found: " + detection.failure);
-    }
-
-    const auto pnp_start = Clock::now();
-    const vision::PnpResult pnp =
-        vision::estimatePose(calibration.camera, object_points_[job_index], detection);
-    out.pnp_ms = msSince(pnp_start);
-    if (!pnp.ok)
-      return finish(ResultCode::kPoorDetection, "pose estimation failed: " + pnp.failure);
-    out.result.reprojection_rms_px = pnp.rms_px;
-    out.camera_T_work = pnp.camera_T_target;
-    if (!(pnp.rms_px <= config_.max_reprojection_rms_px)) {
-      return finish(ResultCode::kPoorDetection,
-                    "reprojection RMS " + num(pnp.rms_px, 3) + " px exceeds the limit " +
-                        num(config_.max_reprojection_rms_px, 3) + " px");
-    }
-
-    // The seed's eq. (3): G_RH = G_RC G_CW G_WH.
-    const geometry::Transform& base_T_camera = calibration.base_T_camera;
-    const geometry::Transform& camera_T_work = pnp.camera_T_target;
-    const geometry::Transform& work_T_flange = job->work_T_flange;
-    const geometry::Transform base_T_flange = base_T_camera * camera_T_work * work_T_flange;
-
-    const Workspace& ws = config_.workspace;
-    const Eigen::Vector3d origin = base_T_flange.translation();
-    if ((origin.array() < ws.min_mm.array()).any() || (origin.array() > ws.max_mm.array()).any()) {
-      return finish(ResultCode::kOutsideWorkspace,
-                    "flange origin " + vec3Text(origin) + " mm is outside the box " +
-                        vec3Text(ws.min_mm) + " .. " + vec3Text(ws.max_mm));
-    }
-    const Eigen::Vector3d flange_z = base_T_flange.linear().col(2);
-    const double cos_tilt = std::clamp(flange_z.dot(ws.tool_down), -1.0, 1.0);
-    const double tilt_deg = geometry::radToDeg(std::acos(cos_tilt));
-    if (tilt_deg > ws.max_tilt_deg) {
-      return finish(ResultCode::kTiltLimit, "flange z axis is " + num(tilt_deg, 1) +
-                                                " deg from tool_down, limit " +
-                                                num(ws.max_tilt_deg, 1) + " deg");
-    }
-    out.result.base_T_flange = base_T_flange;
-    return finish(ResultCode::kSuccess, {});
+    stop = runSteps(request, out);
   } catch (const std::exception& e) {
-    return finish(ResultCode::kInternalError, std::string("unexpected exception: ") + e.what());
+    stop = Stop{ResultCode::kInternalError, std::string("unexpected exception: ") + e.what()};
   }
+  out.result.code = stop ? stop->code : ResultCode::kSuccess;
+  if (stop) {
+    out.detail = std::move(stop->detail);
+    out.result.base_T_flange = geometry::Transform::Identity();
+  }
+  out.result.cycle_time_ms = static_cast<std::uint32_t>(std::lround(msSince(start)));
+  return out;
+}
+
+PickCycle::Step PickCycle::runSteps(const PlcRequest& request, CycleOutcome& out) {
+  const Job* job = nullptr;
+  if (Step stop = checkRequest(request, job)) return stop;
+  const CellCalibration& calibration = *config_.calibration;
+  cv::Mat image;
+  if (Step stop = grabFrame(calibration.camera, out, image)) return stop;
+  if (Step stop = locateWork(*job, calibration.camera, image, out)) return stop;
+
+  // The research report's eq. (3): G_RH = G_RC G_CW G_WH.
+  const geometry::Transform base_T_flange =
+      flangeTarget(calibration.base_T_camera, out.camera_T_work, job->work_T_flange);
+  if (auto problem = checkSetpoint(config_.workspace, base_T_flange)) {
+    return Stop{problem->code, std::move(problem->detail)};
+  }
+  out.result.base_T_flange = base_T_flange;
+  return std::nullopt;
+}
+
+// Command, job, then calibration: answered without touching the camera.
+PickCycle::Step PickCycle::checkRequest(const PlcRequest& request, const Job*& job) const {
+  if (request.command != static_cast<std::uint16_t>(Command::kLocateAndPick)) {
+    return Stop{ResultCode::kUnknownCommand, "command " + std::to_string(request.command) +
+                                                 " is not known (1 = " + "locate-and-pick)"};
+  }
+  job = findJob(request.job);
+  if (job == nullptr) {
+    return Stop{ResultCode::kUnknownJob,
+                "job " + std::to_string(request.job) + " is not configured"};
+  }
+  if (!config_.calibration) return Stop{ResultCode::kCalibrationMissing, "no calibration loaded"};
+  return std::nullopt;
+}
+
+// One grab; the frame must be usable and of the calibration's size.
+PickCycle::Step PickCycle::grabFrame(const vision::CameraIntrinsics& camera, CycleOutcome& out,
+                                     cv::Mat& image) {
+  const auto grab_start = Clock::now();
+  const Frame frame = frames_.grab(config_.grab_timeout);
+  out.grab_ms = msSince(grab_start);
+  if (std::string problem = frameProblem(frame); !problem.empty()) {
+    const bool driver_failed = frame.status != Frame::Status::kOk || frame.image.empty();
+    return Stop{driver_failed ? ResultCode::kCameraFault : ResultCode::kInternalError,
+                std::move(problem)};
+  }
+  if (frame.image.cols != camera.width || frame.image.rows != camera.height) {
+    return Stop{ResultCode::kCalibrationMissing,
+                "frame is " + std::to_string(frame.image.cols) + "x" +
+                    std::to_string(frame.image.rows) + " but the calibration is for " +
+                    std::to_string(camera.width) + "x" + std::to_string(camera.height)};
+  }
+  image = frame.image;
+  return std::nullopt;
+}
+
+// Detection and PnP: camera_T_work and its reprojection RMS, which must be within the limit.
+PickCycle::Step PickCycle::locateWork(const Job& job, const vision::CameraIntrinsics& camera,
+                                      const cv::Mat& image, CycleOutcome& out) const {
+  const auto detect_start = Clock::now();
+  const vision::Detection detection = vision::detectTarget(image, job.target);
+  out.detect_ms = msSince(detect_start);
+  if (!detection.found) {
+    return Stop{ResultCode::kTargetNotFound,
+                "job " + std::to_string(job.id) + " target not found: " + detection.failure};
+  }
+  const std::size_t job_index = static_cast<std::size_t>(&job - config_.jobs.data());
+  const auto pnp_start = Clock::now();
+  const vision::PnpResult pnp = vision::estimatePose(camera, object_points_[job_index], detection);
+  out.pnp_ms = msSince(pnp_start);
+  if (!pnp.ok) return Stop{ResultCode::kPoorDetection, "pose estimation failed: " + pnp.failure};
+  out.result.reprojection_rms_px = pnp.rms_px;
+  out.camera_T_work = pnp.camera_T_target;
+  if (!(pnp.rms_px <= config_.max_reprojection_rms_px)) {
+    return Stop{ResultCode::kPoorDetection, "reprojection RMS " + num(pnp.rms_px, 3) +
+                                                " px exceeds the limit " +
+                                                num(config_.max_reprojection_rms_px, 3) + " px"};
+  }
+  return std::nullopt;
 }
 
 }  // namespace pickcell::cell

@@ -1,8 +1,8 @@
-// The pick cycle (the seed's 3.2 and 3.3): one image of the work target in, one flange setpoint
-// (or a documented result code) out:
+// The pick cycle (the research report's 3.2 and 3.3): one image of the work target in, one flange
+// setpoint (or a documented result code) out:
 //
 //   detect the job's target -> PnP -> base_T_flange = base_T_camera * camera_T_work * work_T_flange
-//   -> workspace check -> result.
+//   (the report's eq. (3), pick_chain.hpp) -> workspace check (workspace.hpp) -> result.
 //
 // Pure: no sockets, no camera SDK. Frames come through the small FrameSource interface, which
 // the daemon adapts to a drivers/camera Camera and tests script. The cycle returns a status (a
@@ -19,8 +19,9 @@
 #include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
 
-#include "cell/register_bank.hpp"
 #include "cell/register_map.hpp"
+#include "cell/requests.hpp"
+#include "cell/workspace.hpp"
 #include "geometry/transform.hpp"
 #include "vision/camera_model.hpp"
 #include "vision/target.hpp"
@@ -61,25 +62,16 @@ struct Job {
   geometry::Transform work_T_flange = geometry::Transform::Identity();
 };
 
-/// Limits a setpoint must satisfy before it is handed to the PLC.
-struct Workspace {
-  Eigen::Vector3d min_mm{-2000, -2000, -2000};  ///< box for the flange origin, base frame
-  Eigen::Vector3d max_mm{2000, 2000, 2000};
-  /// Largest angle between the flange z axis and `tool_down` (base frame), degrees.
-  double max_tilt_deg = 60;
-  Eigen::Vector3d tool_down{0, 0, -1};
-};
-
 /// What the cycle knows about the camera: from the calibration file (eye-to-hand).
 struct CellCalibration {
   vision::CameraIntrinsics camera;
   geometry::Transform base_T_camera = geometry::Transform::Identity();
 };
 
-/// Keys named in configuration errors (InputError::key): "jobs", "jobs[i].id", "jobs[i].target",
-/// "jobs[i].work_T_flange", "workspace.min_mm", "workspace.max_mm", "workspace.max_tilt_deg",
-/// "workspace.tool_down", "calibration.camera", "calibration.base_T_camera", "grab_timeout_ms",
-/// "max_reprojection_rms_px" (i: index in `jobs`). The daemon's YAML should use the same names.
+/// Keys named in configuration errors (InputError::key), as in the daemon's YAML: "jobs",
+/// "jobs[i].id", "jobs[i].target", "jobs[i].work_T_flange" (i: index in `jobs`), the workspace's
+/// (see validate(const Workspace&)), "cycle.grab_timeout_ms", "cycle.max_reprojection_rms_px",
+/// "calibration.camera", "calibration.base_T_camera".
 struct PickCycleConfig {
   /// At least one; ids unique.
   std::vector<Job> jobs;
@@ -109,8 +101,8 @@ struct CycleOutcome {
 class PickCycle {
  public:
   /// Validates the configuration (see the keys above; unique job ids, usable targets, rigid
-  /// transforms, a non-empty workspace box, and the calibration's image size equal to the
-  /// source's when the source knows it); throws pickcell::InputError naming the key.
+  /// transforms, the workspace by validate(const Workspace&), and the calibration's image size
+  /// equal to the source's when the source knows it); throws pickcell::InputError naming the key.
   /// Without a calibration the cycle is still constructed: run() answers kCalibrationMissing.
   PickCycle(PickCycleConfig config, FrameSource& frames);
   PickCycle(const PickCycle&) = delete;
@@ -136,7 +128,20 @@ class PickCycle {
   std::string cameraName() const { return frames_.name(); }
 
  private:
+  /// Why a step of run() ends the cycle early.
+  struct Stop {
+    ResultCode code = ResultCode::kInternalError;
+    std::string detail;
+  };
+  using Step = std::optional<Stop>;  ///< nullopt: go on with the next step
+
   const Job* findJob(std::uint16_t id) const;
+  // The steps of run(), in order; each fills in what it measured in `out`.
+  Step runSteps(const PlcRequest& request, CycleOutcome& out);
+  Step checkRequest(const PlcRequest& request, const Job*& job) const;
+  Step grabFrame(const vision::CameraIntrinsics& camera, CycleOutcome& out, cv::Mat& image);
+  Step locateWork(const Job& job, const vision::CameraIntrinsics& camera, const cv::Mat& image,
+                  CycleOutcome& out) const;
 
   PickCycleConfig config_;
   FrameSource& frames_;

@@ -212,23 +212,26 @@ std::vector<PoseField> poseFields(PoseConvention convention) {
   return fields;
 }
 
-std::vector<RegisterInfo> registerMap(const RegisterMapOptions& options) {
-  validate(options);
-  using A = Access;
-  using T = RegisterType;
-  auto u16 = [](std::string name, std::uint16_t address, A access, std::string unit,
-                std::string description) {
-    return RegisterInfo{std::move(name), address,         1, T::kUint16,
-                        access,          std::move(unit), 0, std::move(description)};
-  };
-  auto real = [](std::string name, std::uint16_t address, A access, std::string unit,
+namespace {
+
+RegisterInfo u16(std::string name, std::uint16_t address, Access access, std::string unit,
                  std::string description) {
-    const double step = scaledStep(unit);
-    return RegisterInfo{std::move(name), address,         2,    T::kReal32,
-                        access,          std::move(unit), step, std::move(description)};
-  };
-  const std::string convention(conventionName(options.pose_convention));
-  std::vector<RegisterInfo> map = {
+  return RegisterInfo{std::move(name), address,         1, RegisterType::kUint16,
+                      access,          std::move(unit), 0, std::move(description)};
+}
+
+RegisterInfo real(std::string name, std::uint16_t address, Access access, std::string unit,
+                  std::string description) {
+  const double step = scaledStep(unit);
+  return RegisterInfo{std::move(name), address,         2,    RegisterType::kReal32,
+                      access,          std::move(unit), step, std::move(description)};
+}
+
+// The status block and the result block's 16-bit registers.
+std::vector<RegisterInfo> statusAndResultWords(const RegisterMapOptions& options,
+                                               const std::string& convention) {
+  using A = Access;
+  return {
       u16("map_version", reg::kMapVersion, A::kRead, "",
           "Register map version (" + std::to_string(kRegisterMapVersion) +
               "); check it at PLC start."),
@@ -262,6 +265,15 @@ std::vector<RegisterInfo> registerMap(const RegisterMapOptions& options) {
           "The command this result answers (echo)."),
       u16("result_job", reg::kResultJob, A::kRead, "", "The job this result answers (echo)."),
   };
+}
+
+}  // namespace
+
+std::vector<RegisterInfo> registerMap(const RegisterMapOptions& options) {
+  validate(options);
+  using A = Access;
+  const std::string convention(conventionName(options.pose_convention));
+  std::vector<RegisterInfo> map = statusAndResultWords(options, convention);
   const auto fields = poseFields(options.pose_convention);
   for (int i = 0; i < reg::kPoseValues; ++i) {
     map.push_back(real("setpoint_" + fields[i].name, reg::kSetpoint + 2 * i, A::kRead,

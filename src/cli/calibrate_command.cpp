@@ -107,6 +107,8 @@ calibration::CalibrationRecord makeRecord(const Dataset& dataset, const Detectio
   r.robot_sigma_deg = result.robot_sigma_deg;
   r.camera_sigma_mm = result.camera_sigma_mm;
   r.camera_sigma_deg = result.camera_sigma_deg;
+  r.camera_covariance = result.camera_covariance;
+  r.target_covariance = result.target_covariance;
   r.solve_seconds = result.solve_seconds;
   r.iterations = result.iterations;
   std::error_code ec;

@@ -15,6 +15,7 @@
 #include "calibration/calibration_file.hpp"
 #include "calibration/dataset.hpp"
 #include "calibration/report.hpp"
+#include "io/atomic_file.hpp"
 #include "io/errors.hpp"
 #include "io/yaml_read.hpp"
 
@@ -298,12 +299,12 @@ int runImportVisp(const std::vector<std::string>& args, const Console& console) 
     for (double v : s.values) poses += "," + numberText(v);
     poses += "\n";
   }
-  calibration::writeFileAtomically(out / "target.yaml", target);
-  calibration::writeFileAtomically(out / "camera.yaml", cameraYaml(camera, xml));
-  calibration::writeFileAtomically(
+  io::writeFileAtomically(out / "target.yaml", target);
+  io::writeFileAtomically(out / "camera.yaml", cameraYaml(camera, xml));
+  io::writeFileAtomically(
       out / "dataset.yaml",
       "mount: " + std::string(calibration::mountName(mount)) + "\npose_format: xyz_m_thetau\n");
-  calibration::writeFileAtomically(out / "poses.csv", poses);
+  io::writeFileAtomically(out / "poses.csv", poses);
   console.out << "imported " << samples.size() << " samples into " << out.string() << " ("
               << calibration::mountName(mount) << ", " << target_summary << ", camera "
               << camera.width << "x" << camera.height << " fx " << numberText(camera.fx) << ")\n";

@@ -175,7 +175,7 @@ XyzRpy toXyzMmRpyDeg(const Transform& a_T_b) {
   return p;
 }
 
-Matrix4 seedPassiveMatrix(const SeedPose& p) {
+Matrix4 reportPassiveMatrix(const ReportPose& p) {
   const double phi = degToRad(p.phi_deg);
   const double theta = degToRad(p.theta_deg);
   const double psi = degToRad(p.psi_deg);
@@ -201,7 +201,7 @@ Matrix4 seedPassiveMatrix(const SeedPose& p) {
   return t * rx * ry * rz;
 }
 
-Transform fromSeedPose(const SeedPose& p) {
+Transform fromReportPose(const ReportPose& p) {
   // a_T_b = inverse(G_AB): the rotation is Rz(psi) Ry(theta) Rx(phi) (active), and the
   // translation, given along B's axes in the report, is rotated into A's axes.
   const Matrix3 r =
@@ -209,7 +209,7 @@ Transform fromSeedPose(const SeedPose& p) {
   return makeTransform(r, r * Vector3(p.tx_mm, p.ty_mm, p.tz_mm));
 }
 
-SeedPose toSeedPose(const Transform& a_T_b) {
+ReportPose toReportPose(const Transform& a_T_b) {
   const XyzRpy rpy = toXyzMmRpyDeg(a_T_b);
   const Vector3 t_in_b = a_T_b.linear().transpose() * a_T_b.translation();
   return {t_in_b.x(), t_in_b.y(), t_in_b.z(), rpy.roll_deg, rpy.pitch_deg, rpy.yaw_deg};

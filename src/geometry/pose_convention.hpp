@@ -57,18 +57,21 @@ Transform fromXyzMmRpyDeg(const XyzRpy& pose);
 /// At pitch = +-90 deg (gimbal lock) roll is set to 0 and the whole rotation goes into yaw.
 XyzRpy toXyzMmRpyDeg(const Transform& a_T_b);
 
-/// The seed report's equation (4): G_AB = T(Tx,Ty,Tz) Rx(phi) Ry(theta) Rz(psi), each factor in the
-/// passive (coordinate-transform) form the report prints. G_AB maps coordinates in A to coordinates
-/// in B, so G_AB = inverse(a_T_b); its angles are roll = phi, pitch = theta, yaw = psi of the
-/// z-y'-x'' sequence, and its translation is the origin of B along B's own axes.
-struct SeedPose {
+/// The research report this project follows ("Picking automation with an articulated robot", an
+/// applied-research report on vision-guided picking; its eq. (3), (4) and Table 1 shape pickcell's
+/// pick chain, pose convention and accuracy check) writes poses as its equation (4): G_AB =
+/// T(Tx,Ty,Tz) Rx(phi) Ry(theta) Rz(psi), each factor in the passive (coordinate-transform) form
+/// the report prints. G_AB maps coordinates in A to coordinates in B, so G_AB = inverse(a_T_b); its
+/// angles are roll = phi, pitch = theta, yaw = psi of the z-y'-x'' sequence, and its translation is
+/// the origin of B along B's own axes.
+struct ReportPose {
   double tx_mm = 0, ty_mm = 0, tz_mm = 0;
   double phi_deg = 0, theta_deg = 0, psi_deg = 0;
 };
 /// The 4x4 matrix G_AB, multiplied out factor by factor as printed in the report.
-Matrix4 seedPassiveMatrix(const SeedPose& pose);
-/// The active transform a_T_b that the seed pose describes.
-Transform fromSeedPose(const SeedPose& pose);
-SeedPose toSeedPose(const Transform& a_T_b);
+Matrix4 reportPassiveMatrix(const ReportPose& pose);
+/// The active transform a_T_b that the report's pose describes.
+Transform fromReportPose(const ReportPose& pose);
+ReportPose toReportPose(const Transform& a_T_b);
 
 }  // namespace pickcell::geometry

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 
-#include "camera/sim_camera.hpp"
+#include "cell/pick_chain.hpp"
 #include "geometry/pose_convention.hpp"
 
 namespace pickcell::service {
@@ -62,7 +62,10 @@ cell::Frame CameraFrameSource::grab(std::chrono::milliseconds timeout) {
   frame.message = std::move(r.message);
   frame.image = std::move(r.image);
   frame.timestamp = r.timestamp;
-  if (r.ok()) last_counter_ = r.frame_counter;
+  if (r.ok()) {
+    last_counter_ = r.frame_counter;
+    last_truth_ = r.simulated_truth;
+  }
   return frame;
 }
 
@@ -161,29 +164,29 @@ void CellService::onCycleDone(const cell::CycleOutcome& outcome) {
   const bool ok = outcome.result.code == cell::ResultCode::kSuccess;
   log_.log(ok ? LogLevel::kInfo : LogLevel::kWarning,
            describeOutcome(outcome, config_.modbus.pose_convention));
-  // On the simulated cell, say what the scene really was, so a log reader can compare.
-  if (const auto* sim = dynamic_cast<const camera::SimCamera*>(camera_.get())) {
-    const auto truth = sim->lastTruth();
-    const std::optional<geometry::Transform> base_T_camera =
-        config_.sim_base_T_camera
-            ? config_.sim_base_T_camera
-            : (config_.calibration ? std::optional(config_.calibration->base_T_camera)
-                                   : std::nullopt);
-    if (ok && truth && base_T_camera) {
-      for (const auto& job : config_.jobs) {
-        if (job.id != outcome.result.job) continue;
-        const geometry::Transform base_T_flange =
-            *base_T_camera * truth->camera_T_target * job.work_T_flange;
-        log_.info(
-            "  sim truth (frame " + std::to_string(truth->frame_counter) + ", pose " +
-            std::to_string(truth->pose_index) +
-            "): " + poseText(base_T_flange, config_.modbus.pose_convention) + "; error " +
-            fixed(geometry::translationDistance(base_T_flange, outcome.result.base_T_flange), 4) +
-            " mm " +
-            fixed(geometry::rotationAngleDeg(base_T_flange, outcome.result.base_T_flange), 4) +
-            " deg");
-      }
-    }
+  logSimulatedTruth(outcome, ok);
+}
+
+// On the simulated cell, say what the scene really was, so a log reader can compare.
+void CellService::logSimulatedTruth(const cell::CycleOutcome& outcome, bool ok) {
+  const auto& truth = frames_->lastSimulatedTruth();
+  const std::optional<geometry::Transform> base_T_camera =
+      config_.sim_base_T_camera
+          ? config_.sim_base_T_camera
+          : (config_.calibration ? std::optional(config_.calibration->base_T_camera)
+                                 : std::nullopt);
+  if (!ok || !truth || !base_T_camera) return;
+  for (const auto& job : config_.jobs) {
+    if (job.id != outcome.result.job) continue;
+    const geometry::Transform base_T_flange =
+        cell::flangeTarget(*base_T_camera, truth->camera_T_target, job.work_T_flange);
+    log_.info("  sim truth (frame " + std::to_string(frames_->lastFrameCounter()) + ", pose " +
+              std::to_string(truth->pose_index) +
+              "): " + poseText(base_T_flange, config_.modbus.pose_convention) + "; error " +
+              fixed(geometry::translationDistance(base_T_flange, outcome.result.base_T_flange), 4) +
+              " mm " +
+              fixed(geometry::rotationAngleDeg(base_T_flange, outcome.result.base_T_flange), 4) +
+              " deg");
   }
 }
 

@@ -35,12 +35,15 @@ class CameraFrameSource : public cell::FrameSource {
 
   /// Counter of the last successful frame (camera::GrabResult::frame_counter), 0 before one.
   std::uint64_t lastFrameCounter() const { return last_counter_; }
+  /// What a simulated camera really showed in the last good frame; nullopt for real cameras.
+  const std::optional<camera::SimulatedTruth>& lastSimulatedTruth() const { return last_truth_; }
 
  private:
   camera::Camera& camera_;
   int width_;
   int height_;
   std::uint64_t last_counter_ = 0;
+  std::optional<camera::SimulatedTruth> last_truth_;
 };
 
 cell::Frame::Status toFrameStatus(camera::GrabStatus status);
@@ -66,6 +69,7 @@ class CellService {
 
  private:
   void onCycleDone(const cell::CycleOutcome& outcome);
+  void logSimulatedTruth(const cell::CycleOutcome& outcome, bool ok);
 
   const DaemonConfig& config_;
   Logger& log_;

@@ -9,7 +9,10 @@
 #include <yaml-cpp/yaml.h>
 
 #include "calibration/calibration_file.hpp"
+#include "cell/pick_chain.hpp"
+#include "cell/workspace.hpp"
 #include "io/errors.hpp"
+#include "modbus/client_rule.hpp"
 #include "vision/target.hpp"
 #include "io/yaml_read.hpp"
 
@@ -49,17 +52,6 @@ bool validIpv4(const std::string& text) {
   return ::inet_pton(AF_INET, text.c_str(), &addr) == 1;
 }
 
-bool validClient(const std::string& text) {
-  const std::size_t slash = text.find('/');
-  if (slash == std::string::npos) return validIpv4(text);
-  const std::string prefix = text.substr(slash + 1);
-  if (prefix.empty() || prefix.size() > 2 ||
-      prefix.find_first_not_of("0123456789") != std::string::npos) {
-    return false;
-  }
-  return validIpv4(text.substr(0, slash)) && std::stoi(prefix) <= 32;
-}
-
 ModbusSettings parseModbus(const MapReader& map) {
   map.allowOnly({"bind", "port", "allowed_clients", "max_clients", "idle_timeout_ms",
                  "float_word_order", "value_encoding", "pose_convention", "heartbeat_period_ms"});
@@ -77,9 +69,11 @@ ModbusSettings parseModbus(const MapReader& map) {
     for (std::size_t i = 0; i < list.size(); ++i) {
       const std::string key = map.path("allowed_clients") + "[" + std::to_string(i) + "]";
       const std::string text = io::yaml_read::toText(list[i], map.file(), key);
-      if (!validClient(text)) {
+      std::string why;
+      if (!drivers::parseClientRule(text, &why)) {
         throw InputError(map.file(), io::yaml_read::lineOf(list[i]), key,
-                         "is '" + text + "', expected an IPv4 address or a.b.c.d/n (n 0..32)");
+                         "is '" + text + "': " + why +
+                             "; expected an IPv4 address or a.b.c.d/n (n 0..32)");
       }
       m.allowed_clients.push_back(text);
     }
@@ -126,23 +120,11 @@ cell::Workspace parseWorkspace(const MapReader& map) {
   cell::Workspace w;
   if (map.has("min")) w.min_mm = vector3(map, "min");
   if (map.has("max")) w.max_mm = vector3(map, "max");
-  for (int i = 0; i < 3; ++i) {
-    if (!(w.min_mm[i] < w.max_mm[i])) {
-      map.fail("max", "must be greater than 'min' on every axis (axis " + std::string(1, "xyz"[i]) +
-                          ": min " + numberText(w.min_mm[i]) + ", max " + numberText(w.max_mm[i]) +
-                          ")");
-    }
-  }
   w.max_tilt_deg = map.optionalNumber("max_tilt_deg").value_or(w.max_tilt_deg);
-  if (w.max_tilt_deg <= 0 || w.max_tilt_deg > 180) {
-    map.fail("max_tilt_deg", "is " + numberText(w.max_tilt_deg) + ", expected 0 < deg <= 180");
-  }
-  if (map.has("tool_down")) {
-    w.tool_down = vector3(map, "tool_down");
-    if (w.tool_down.norm() < 1e-9)
-      map.fail("tool_down", "is the zero vector, expected a direction");
-    w.tool_down.normalize();
-  }
+  if (map.has("tool_down")) w.tool_down = vector3(map, "tool_down");
+  // The cell's one set of rules; the message names the key at its line.
+  if (const auto problem = cell::workspaceProblem(w)) map.fail(problem->field, problem->reason);
+  w.tool_down.normalize();
   return w;
 }
 
@@ -321,7 +303,7 @@ std::vector<geometry::Transform> simulatedSetpoints(const DaemonConfig& config,
   if (!base_T_camera && config.calibration) base_T_camera = config.calibration->base_T_camera;
   if (!base_T_camera) return truth;
   for (const auto& camera_T_target : config.camera.sim.camera_T_targets) {
-    truth.push_back(*base_T_camera * camera_T_target * job->work_T_flange);
+    truth.push_back(cell::flangeTarget(*base_T_camera, camera_T_target, job->work_T_flange));
   }
   return truth;
 }

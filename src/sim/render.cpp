@@ -4,60 +4,21 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
-#include <ceres/jet.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "sim/render_internal.hpp"
 
 namespace pickcell::sim {
 
 using vision::CameraIntrinsics;
 using vision::TargetSpec;
 using vision::TargetType;
-using vision::distortNormalised;
 namespace {
-
-using Jet2 = ceres::Jet<double, 2>;
-
-// Newton on the forward model of camera_model.hpp (its derivatives by autodiff), so the inverse
-// can never drift from the projection. `xy` is the start on entry and the solution on exit.
-bool invertDistortion(const std::array<Jet2, 9>& params, double xd_target, double yd_target,
-                      Eigen::Vector2d* xy) {
-  double x = xy->x();
-  double y = xy->y();
-  for (int iteration = 0; iteration < 30; ++iteration) {
-    Jet2 jx(x, 0);
-    Jet2 jy(y, 1);
-    Jet2 xd;
-    Jet2 yd;
-    distortNormalised(params.data(), jx, jy, &xd, &yd);
-    const double rx = xd.a - xd_target;
-    const double ry = yd.a - yd_target;
-    const double a = xd.v[0], b = xd.v[1], c = yd.v[0], d = yd.v[1];
-    const double det = a * d - b * c;
-    if (!std::isfinite(det) || std::abs(det) < 1e-12) return false;
-    const double dx = (d * rx - b * ry) / det;
-    const double dy = (a * ry - c * rx) / det;
-    x -= dx;
-    y -= dy;
-    if (!std::isfinite(x) || !std::isfinite(y)) return false;
-    // Quadratic convergence: once the step is this small the remaining error is far below it.
-    if (std::abs(dx) + std::abs(dy) < 1e-11) {
-      *xy = {x, y};
-      return true;
-    }
-  }
-  return false;
-}
-
-std::array<Jet2, 9> jetParameters(const CameraIntrinsics& camera) {
-  const auto p = camera.parameters();
-  std::array<Jet2, 9> jets;
-  for (std::size_t i = 0; i < 9; ++i) jets[i] = Jet2(p[i]);
-  return jets;
-}
 
 // Saturating round-to-nearest; clamped later, so huge values only need to stay huge.
 int roundToInt(double value) {
@@ -251,6 +212,259 @@ void validateOptions(const RenderOptions& options) {
   }
 }
 
+// The board plane (z = 0 of the target frame) as seen from the camera: where the ray through a
+// normalised image point meets it.
+class BoardPlane {
+ public:
+  explicit BoardPlane(const geometry::Transform& camera_T_target) {
+    // Rays are cast from the camera centre in target coordinates.
+    const geometry::Transform target_T_camera = camera_T_target.inverse();
+    rotation_ = target_T_camera.linear();
+    origin_ = target_T_camera.translation();
+  }
+
+  // False when the ray is parallel to or points away from the plane.
+  bool intersect(double x, double y, double* bx, double* by) const {
+    const Eigen::Vector3d d = rotation_.col(0) * x + rotation_.col(1) * y + rotation_.col(2);
+    if (!(d.z() * origin_.z() < 0)) return false;
+    const double s = -origin_.z() / d.z();
+    *bx = origin_.x() + s * d.x();
+    *by = origin_.y() + s * d.y();
+    return true;
+  }
+
+ private:
+  Eigen::Matrix3d rotation_;
+  Eigen::Vector3d origin_;
+};
+
+// Point samples of a junction cell (chessboard corner, board corner): an N-rooks pattern, one
+// sample per sub-row and sub-column, offsets in [0, 1) across the cell.
+struct RookPattern {
+  static constexpr int kSide = 4;
+  std::array<double, kSide * kSide> x{};
+  std::array<double, kSide * kSide> y{};
+
+  RookPattern() {
+    for (int i = 0; i < kSide; ++i) {
+      for (int j = 0; j < kSide; ++j) {
+        const auto k = static_cast<std::size_t>(i * kSide + j);
+        constexpr double kCount = kSide * kSide;
+        x[k] = (i * kSide + j + 0.5) / kCount;
+        y[k] = (j * kSide + i + 0.5) / kCount;
+      }
+    }
+  }
+};
+
+// The board classification at the four corners of one cell of an edge pixel's lattice.
+struct CellCorners {
+  const Hit& h00;
+  const Hit& h10;
+  const Hit& h01;
+  const Hit& h11;
+};
+
+// Area-weighted level of a cell whose corners all see one region, or two regions on either side
+// of one boundary primitive (cut analytically along it). nullopt for anything else (a junction).
+std::optional<double> cellLevelFromCorners(const CellCorners& c,
+                                           const std::array<float, 3>& levels) {
+  const int r0 = c.h00.region;
+  if (c.h10.region == r0 && c.h01.region == r0 && c.h11.region == r0) return levels[r0];
+  int r1 = -1;
+  bool two_regions = true;
+  for (const Hit* h : {&c.h10, &c.h01, &c.h11}) {
+    if (h->region == r0) continue;
+    if (r1 < 0) r1 = h->region;
+    two_regions = two_regions && h->region == r1;
+  }
+  const int primitive = c.h00.primitive;
+  if (!two_regions || primitive < 0 || c.h10.primitive != primitive ||
+      c.h01.primitive != primitive || c.h11.primitive != primitive) {
+    return std::nullopt;
+  }
+  // Signed distance to the one boundary, positive on r0's side.
+  auto signedDistance = [r0](const Hit& h) { return h.region == r0 ? h.clearance : -h.clearance; };
+  const double f = positiveFraction(signedDistance(c.h00), signedDistance(c.h10),
+                                    signedDistance(c.h11), signedDistance(c.h01));
+  return f * levels[r0] + (1 - f) * levels[r1];
+}
+
+// An edge pixel (u, v) with the corner grid's rays at its corners, the starts for its exact rays.
+struct EdgePixel {
+  int u = 0;
+  int v = 0;
+  Eigen::Vector2d c00, c10, c01, c11;
+};
+
+// Renders the noise-free, unblurred grey levels of one frame, a band of rows at a time.
+class FrameRenderer {
+ public:
+  FrameRenderer(const PixelRayGrid& rays, const TargetSpec& target,
+                const geometry::Transform& camera_T_target, const RenderOptions& options)
+      : rays_(rays),
+        camera_(rays.camera()),
+        board_(target, options),
+        plane_(camera_T_target),
+        params_(internal::jetParameters(rays.camera())),
+        n_(options.supersampling) {
+    levels_ = {static_cast<float>(options.background), static_cast<float>(options.board),
+               static_cast<float>(options.feature)};
+    if (options.light_on_dark) std::swap(levels_[kBoard], levels_[kFeature]);
+  }
+
+  void renderRows(const cv::Range& range, cv::Mat* image) const {
+    const int width = camera_.width;
+    // Board-plane points of two consecutive rows of pixel corners.
+    std::vector<double> upper(2 * static_cast<std::size_t>(width + 1));
+    std::vector<double> lower(upper.size());
+    std::vector<Hit> lattice(static_cast<std::size_t>((n_ + 1) * (n_ + 1)));
+    cornerRow(range.start, &upper);
+    for (int v = range.start; v < range.end; ++v) {
+      cornerRow(v + 1, &lower);
+      auto* row = image->ptr<float>(v);
+      for (int u = 0; u < width; ++u) row[u] = pixelLevel(u, v, upper, lower, &lattice);
+      std::swap(upper, lower);
+    }
+  }
+
+ private:
+  // Board-plane points (x, y pairs; NaN where the ray misses the plane) of pixel corner row v.
+  void cornerRow(int v, std::vector<double>* out) const {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (int u = 0; u <= camera_.width; ++u) {
+      const Eigen::Vector2f c = rays_.corner(u, v);
+      double bx = nan;
+      double by = nan;
+      if (!c.allFinite() || !plane_.intersect(c.x(), c.y(), &bx, &by)) bx = by = nan;
+      (*out)[2 * static_cast<std::size_t>(u)] = bx;
+      (*out)[2 * static_cast<std::size_t>(u) + 1] = by;
+    }
+  }
+
+  float pixelLevel(int u, int v, const std::vector<double>& upper, const std::vector<double>& lower,
+                   std::vector<Hit>* lattice) const {
+    const auto i0 = 2 * static_cast<std::size_t>(u);
+    const auto i1 = i0 + 2;
+    const double px[4] = {upper[i0], upper[i1], lower[i0], lower[i1]};
+    const double py[4] = {upper[i0 + 1], upper[i1 + 1], lower[i0 + 1], lower[i1 + 1]};
+    int valid = 0;
+    for (int k = 0; k < 4; ++k) valid += std::isfinite(px[k]) ? 1 : 0;
+    // No corner ray meets the plane: the horizon is not in this pixel, all background.
+    if (valid == 0) return levels_[kBackground];
+    if (valid == 4) {
+      if (const auto region = uniformRegion(px, py)) return levels_[*region];
+    }
+    const EdgePixel pixel{u,
+                          v,
+                          rays_.corner(u, v).cast<double>(),
+                          rays_.corner(u + 1, v).cast<double>(),
+                          rays_.corner(u, v + 1).cast<double>(),
+                          rays_.corner(u + 1, v + 1).cast<double>()};
+    return edgePixelLevel(pixel, lattice);
+  }
+
+  // The region of a pixel whose footprint (corners px, py on the board) lies inside one region;
+  // nullopt when it may straddle a boundary.
+  std::optional<int> uniformRegion(const double px[4], const double py[4]) const {
+    const double mx = 0.25 * (px[0] + px[1] + px[2] + px[3]);
+    const double my = 0.25 * (py[0] + py[1] + py[2] + py[3]);
+    double radius2 = 0;
+    for (int k = 0; k < 4; ++k) {
+      radius2 = std::max(radius2, (px[k] - mx) * (px[k] - mx) + (py[k] - my) * (py[k] - my));
+    }
+    const double radius = std::sqrt(radius2);
+    const Hit hit = board_.classify(mx, my);
+    // 2 % slack covers the slight bending of pixel edges by the distortion and the grid's float
+    // rounding; any doubt only costs the finer path.
+    if (hit.clearance > radius * 1.02 + 1e-9) return hit.region;
+    return std::nullopt;
+  }
+
+  // Edge pixels are cut into n x n cells. A cell whose corners all see the same boundary
+  // primitive is cut analytically along it; one at a junction is point-sampled (RookPattern).
+  float edgePixelLevel(const EdgePixel& pixel, std::vector<Hit>* lattice) const {
+    const int n = n_;
+    const auto at = [n](int a, int b) { return static_cast<std::size_t>(b * (n + 1) + a); };
+    for (int b = 0; b <= n; ++b) {
+      for (int a = 0; a <= n; ++a) {
+        (*lattice)[at(a, b)] =
+            sample(pixel, static_cast<double>(a) / n, static_cast<double>(b) / n);
+      }
+    }
+    const std::vector<Hit>& hits = *lattice;
+    double sum = 0;
+    for (int b = 0; b < n; ++b) {
+      for (int a = 0; a < n; ++a) {
+        const CellCorners corners{hits[at(a, b)], hits[at(a + 1, b)], hits[at(a, b + 1)],
+                                  hits[at(a + 1, b + 1)]};
+        const std::optional<double> level = cellLevelFromCorners(corners, levels_);
+        sum += level ? *level : junctionCellLevel(pixel, a, b);
+      }
+    }
+    return static_cast<float>(sum / (n * n));
+  }
+
+  double junctionCellLevel(const EdgePixel& pixel, int a, int b) const {
+    double cell = 0;
+    for (std::size_t k = 0; k < rooks_.x.size(); ++k) {
+      cell += levels_[sample(pixel, (a + rooks_.x[k]) / n_, (b + rooks_.y[k]) / n_).region];
+    }
+    return cell / static_cast<double>(rooks_.x.size());
+  }
+
+  // Classification of the exact ray through (a, b) in [0, 1]^2 across the pixel.
+  Hit sample(const EdgePixel& p, double a, double b) const {
+    const double xd = (p.u - 0.5 + a - camera_.cx) / camera_.fx;
+    const double yd = (p.v - 0.5 + b - camera_.cy) / camera_.fy;
+    Eigen::Vector2d xy =
+        (1 - b) * ((1 - a) * p.c00 + a * p.c10) + b * ((1 - a) * p.c01 + a * p.c11);
+    if (!xy.allFinite()) xy = {xd, yd};
+    double bx = 0;
+    double by = 0;
+    if (internal::invertDistortion(params_, xd, yd, &xy) &&
+        plane_.intersect(xy.x(), xy.y(), &bx, &by)) {
+      return board_.classify(bx, by);
+    }
+    return Hit{kBackground, 0.0, -1};
+  }
+
+  const PixelRayGrid& rays_;
+  const CameraIntrinsics& camera_;
+  const BoardModel board_;
+  const BoardPlane plane_;
+  const std::array<internal::Jet2, 9> params_;
+  const int n_;
+  const RookPattern rooks_;
+  std::array<float, 3> levels_{};
+};
+
+// Additive Gaussian noise. One generator per row, seeded from a single draw: the same image for
+// any thread count.
+void addNoise(double noise_sigma, std::uint64_t seed, cv::Mat* image) {
+  const auto sigma = static_cast<float>(noise_sigma);
+  const int width = image->cols;
+  cv::parallel_for_(cv::Range(0, image->rows), [&](const cv::Range& range) {
+    for (int v = range.start; v < range.end; ++v) {
+      std::mt19937_64 row_rng(mix64(seed ^ mix64(static_cast<std::uint64_t>(v))));
+      auto* row = image->ptr<float>(v);
+      // Marsaglia's polar method, two normals from one 64-bit draw: 24-bit uniforms are ample for
+      // noise that is rounded to grey levels, and it halves the frame's noise cost.
+      for (int u = 0; u < width;) {
+        const std::uint64_t r = row_rng();
+        constexpr float kScale = 2.0f / 16777216.0f;
+        const float a = static_cast<float>(r >> 40) * kScale - 1.0f;
+        const float b = static_cast<float>((r >> 8) & 0xFFFFFFu) * kScale - 1.0f;
+        const float s = a * a + b * b;
+        if (s >= 1.0f || s == 0.0f) continue;
+        const float m = sigma * std::sqrt(-2.0f * std::log(s) / s);
+        row[u++] += a * m;
+        if (u < width) row[u++] += b * m;
+      }
+    }
+  });
+}
+
 }  // namespace
 
 BoardRectangle boardRectangle(const TargetSpec& target, const RenderOptions& options) {
@@ -275,252 +489,21 @@ BoardRectangle boardRectangle(const TargetSpec& target, const RenderOptions& opt
   return r;
 }
 
-PixelRayGrid::PixelRayGrid(const CameraIntrinsics& camera) : camera_(camera) {
-  if (camera.width < 1 || camera.height < 1 || !(camera.fx > 0) || !(camera.fy > 0)) {
-    throw std::invalid_argument("PixelRayGrid: camera needs width, height, fx, fy > 0, got " +
-                                std::to_string(camera.width) + "x" + std::to_string(camera.height) +
-                                ", fx " + std::to_string(camera.fx) + ", fy " +
-                                std::to_string(camera.fy));
-  }
-  const int cols = camera.width + 1;
-  const int rows = camera.height + 1;
-  corners_.assign(2 * static_cast<std::size_t>(cols) * static_cast<std::size_t>(rows), 0.0f);
-  const auto params = jetParameters(camera);
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  cv::parallel_for_(cv::Range(0, rows), [&](const cv::Range& range) {
-    for (int v = range.start; v < range.end; ++v) {
-      const double yd = (v - 0.5 - camera_.cy) / camera_.fy;
-      bool have_previous = false;
-      Eigen::Vector2d previous(0, 0);
-      for (int u = 0; u < cols; ++u) {
-        const double xd = (u - 0.5 - camera_.cx) / camera_.fx;
-        // Along a row the solution moves smoothly: start from the neighbour's.
-        Eigen::Vector2d xy = have_previous ? previous : Eigen::Vector2d(xd, yd);
-        have_previous = invertDistortion(params, xd, yd, &xy);
-        const std::size_t i = 2 * (static_cast<std::size_t>(v) * static_cast<std::size_t>(cols) +
-                                   static_cast<std::size_t>(u));
-        corners_[i] = have_previous ? static_cast<float>(xy.x()) : nan;
-        corners_[i + 1] = have_previous ? static_cast<float>(xy.y()) : nan;
-        if (have_previous) previous = xy;
-      }
-    }
-  });
-}
-
-bool PixelRayGrid::ray(double u, double v, Eigen::Vector2d* xy) const {
-  const auto params = jetParameters(camera_);
-  const double xd = (u - camera_.cx) / camera_.fx;
-  const double yd = (v - camera_.cy) / camera_.fy;
-  // Start from the grid's bilinear interpolation when inside it, else from the pinhole guess.
-  const double gu = u + 0.5;
-  const double gv = v + 0.5;
-  Eigen::Vector2d start(xd, yd);
-  if (gu >= 0 && gv >= 0 && gu <= camera_.width && gv <= camera_.height) {
-    const int u0 = std::min(static_cast<int>(gu), camera_.width - 1);
-    const int v0 = std::min(static_cast<int>(gv), camera_.height - 1);
-    const double a = gu - u0;
-    const double b = gv - v0;
-    const Eigen::Vector2d c00 = corner(u0, v0).cast<double>();
-    const Eigen::Vector2d c10 = corner(u0 + 1, v0).cast<double>();
-    const Eigen::Vector2d c01 = corner(u0, v0 + 1).cast<double>();
-    const Eigen::Vector2d c11 = corner(u0 + 1, v0 + 1).cast<double>();
-    const Eigen::Vector2d interpolated =
-        (1 - b) * ((1 - a) * c00 + a * c10) + b * ((1 - a) * c01 + a * c11);
-    if (interpolated.allFinite()) start = interpolated;
-  }
-  *xy = start;
-  return invertDistortion(params, xd, yd, xy);
-}
-
 cv::Mat renderTarget(const PixelRayGrid& rays, const TargetSpec& target,
                      const geometry::Transform& camera_T_target, const RenderOptions& options,
                      std::mt19937_64& rng) {
   validateTarget(target);
   validateOptions(options);
   const std::uint64_t noise_seed = rng();
-  const CameraIntrinsics& camera = rays.camera();
-  const int width = camera.width;
-  const int height = camera.height;
-  const BoardModel board(target, options);
-  const auto params = jetParameters(camera);
-
-  float levels[3] = {static_cast<float>(options.background), static_cast<float>(options.board),
-                     static_cast<float>(options.feature)};
-  if (options.light_on_dark) std::swap(levels[kBoard], levels[kFeature]);
-
-  // Rays are cast from the camera centre in target coordinates.
-  const geometry::Transform target_T_camera = camera_T_target.inverse();
-  const Eigen::Matrix3d rotation = target_T_camera.linear();
-  const Eigen::Vector3d origin = target_T_camera.translation();
-  auto toBoard = [&](double x, double y, double* bx, double* by) {
-    const Eigen::Vector3d d = rotation.col(0) * x + rotation.col(1) * y + rotation.col(2);
-    if (!(d.z() * origin.z() < 0)) return false;  // parallel to or pointing away from the plane
-    const double s = -origin.z() / d.z();
-    *bx = origin.x() + s * d.x();
-    *by = origin.y() + s * d.y();
-    return true;
-  };
-
-  // Edge pixels are cut into n x n cells. A cell whose corners all see the same boundary
-  // primitive is cut analytically along it; one at a junction (chessboard corner, board corner)
-  // is point-sampled with an N-rooks pattern (one sample per sub-row and sub-column).
-  const int n = options.supersampling;
-  constexpr int kJunctionSamples = 4;
-  std::array<double, kJunctionSamples * kJunctionSamples> rook_x{};
-  std::array<double, kJunctionSamples * kJunctionSamples> rook_y{};
-  for (int i = 0; i < kJunctionSamples; ++i) {
-    for (int j = 0; j < kJunctionSamples; ++j) {
-      const auto k = static_cast<std::size_t>(i * kJunctionSamples + j);
-      constexpr double kCount = kJunctionSamples * kJunctionSamples;
-      rook_x[k] = (i * kJunctionSamples + j + 0.5) / kCount;
-      rook_y[k] = (j * kJunctionSamples + i + 0.5) / kCount;
-    }
-  }
-
-  cv::Mat image(height, width, CV_32F);
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  cv::parallel_for_(cv::Range(0, height), [&](const cv::Range& range) {
-    // Board-plane points of two consecutive rows of pixel corners.
-    std::vector<double> upper(2 * static_cast<std::size_t>(width + 1));
-    std::vector<double> lower(upper.size());
-    auto cornerRow = [&](int v, std::vector<double>& out) {
-      for (int u = 0; u <= width; ++u) {
-        const Eigen::Vector2f c = rays.corner(u, v);
-        double bx = nan;
-        double by = nan;
-        if (!c.allFinite() || !toBoard(c.x(), c.y(), &bx, &by)) bx = by = nan;
-        out[2 * static_cast<std::size_t>(u)] = bx;
-        out[2 * static_cast<std::size_t>(u) + 1] = by;
-      }
-    };
-    const auto lattice_size = static_cast<std::size_t>((n + 1) * (n + 1));
-    std::vector<Hit> lattice(lattice_size);
-    cornerRow(range.start, upper);
-    for (int v = range.start; v < range.end; ++v) {
-      cornerRow(v + 1, lower);
-      auto* row = image.ptr<float>(v);
-      for (int u = 0; u < width; ++u) {
-        const auto i0 = 2 * static_cast<std::size_t>(u);
-        const auto i1 = i0 + 2;
-        const double px[4] = {upper[i0], upper[i1], lower[i0], lower[i1]};
-        const double py[4] = {upper[i0 + 1], upper[i1 + 1], lower[i0 + 1], lower[i1 + 1]};
-        int valid = 0;
-        for (int k = 0; k < 4; ++k) valid += std::isfinite(px[k]) ? 1 : 0;
-        // No corner ray meets the plane: the horizon is not in this pixel, all background.
-        if (valid == 0) {
-          row[u] = levels[kBackground];
-          continue;
-        }
-        if (valid == 4) {
-          const double mx = 0.25 * (px[0] + px[1] + px[2] + px[3]);
-          const double my = 0.25 * (py[0] + py[1] + py[2] + py[3]);
-          double radius2 = 0;
-          for (int k = 0; k < 4; ++k) {
-            radius2 = std::max(radius2, (px[k] - mx) * (px[k] - mx) + (py[k] - my) * (py[k] - my));
-          }
-          const double radius = std::sqrt(radius2);
-          const Hit hit = board.classify(mx, my);
-          // 2 % slack covers the slight bending of pixel edges by the distortion and the grid's
-          // float rounding; any doubt only costs the finer path.
-          if (hit.clearance > radius * 1.02 + 1e-9) {
-            row[u] = levels[hit.region];
-            continue;
-          }
-        }
-        // Edge pixel: exact rays, each started from the corner grid's bilinear interpolation.
-        const Eigen::Vector2d c00 = rays.corner(u, v).cast<double>();
-        const Eigen::Vector2d c10 = rays.corner(u + 1, v).cast<double>();
-        const Eigen::Vector2d c01 = rays.corner(u, v + 1).cast<double>();
-        const Eigen::Vector2d c11 = rays.corner(u + 1, v + 1).cast<double>();
-        auto sample = [&](double a, double b) {  // a, b in [0, 1] across the pixel
-          const double xd = (u - 0.5 + a - camera.cx) / camera.fx;
-          const double yd = (v - 0.5 + b - camera.cy) / camera.fy;
-          Eigen::Vector2d xy = (1 - b) * ((1 - a) * c00 + a * c10) + b * ((1 - a) * c01 + a * c11);
-          if (!xy.allFinite()) xy = {xd, yd};
-          double bx = 0;
-          double by = 0;
-          if (invertDistortion(params, xd, yd, &xy) && toBoard(xy.x(), xy.y(), &bx, &by)) {
-            return board.classify(bx, by);
-          }
-          return Hit{kBackground, 0.0, -1};
-        };
-        for (int b = 0; b <= n; ++b) {
-          for (int a = 0; a <= n; ++a) {
-            lattice[static_cast<std::size_t>(b * (n + 1) + a)] =
-                sample(static_cast<double>(a) / n, static_cast<double>(b) / n);
-          }
-        }
-        double sum = 0;
-        for (int b = 0; b < n; ++b) {
-          for (int a = 0; a < n; ++a) {
-            const Hit& h00 = lattice[static_cast<std::size_t>(b * (n + 1) + a)];
-            const Hit& h10 = lattice[static_cast<std::size_t>(b * (n + 1) + a + 1)];
-            const Hit& h01 = lattice[static_cast<std::size_t>((b + 1) * (n + 1) + a)];
-            const Hit& h11 = lattice[static_cast<std::size_t>((b + 1) * (n + 1) + a + 1)];
-            const int r0 = h00.region;
-            if (h10.region == r0 && h01.region == r0 && h11.region == r0) {
-              sum += levels[r0];
-              continue;
-            }
-            int r1 = -1;
-            bool two_regions = true;
-            for (const Hit* h : {&h10, &h01, &h11}) {
-              if (h->region == r0) continue;
-              if (r1 < 0) r1 = h->region;
-              two_regions = two_regions && h->region == r1;
-            }
-            const int primitive = h00.primitive;
-            if (two_regions && primitive >= 0 && h10.primitive == primitive &&
-                h01.primitive == primitive && h11.primitive == primitive) {
-              // Signed distance to the one boundary, positive on r0's side.
-              auto signedDistance = [r0](const Hit& h) {
-                return h.region == r0 ? h.clearance : -h.clearance;
-              };
-              const double f = positiveFraction(signedDistance(h00), signedDistance(h10),
-                                                signedDistance(h11), signedDistance(h01));
-              sum += f * levels[r0] + (1 - f) * levels[r1];
-              continue;
-            }
-            double cell = 0;
-            for (std::size_t k = 0; k < rook_x.size(); ++k) {
-              cell += levels[sample((a + rook_x[k]) / n, (b + rook_y[k]) / n).region];
-            }
-            sum += cell / static_cast<double>(rook_x.size());
-          }
-        }
-        row[u] = static_cast<float>(sum / (n * n));
-      }
-      std::swap(upper, lower);
-    }
-  });
-
+  const FrameRenderer renderer(rays, target, camera_T_target, options);
+  cv::Mat image(rays.camera().height, rays.camera().width, CV_32F);
+  cv::parallel_for_(cv::Range(0, image.rows),
+                    [&](const cv::Range& range) { renderer.renderRows(range, &image); });
   if (options.blur_sigma_px > 0) {
     cv::GaussianBlur(image, image, cv::Size(0, 0), options.blur_sigma_px, options.blur_sigma_px,
                      cv::BORDER_REPLICATE);
   }
-  if (options.noise_sigma > 0) {
-    // One generator per row, seeded from a single draw: the same image for any thread count.
-    const auto sigma = static_cast<float>(options.noise_sigma);
-    cv::parallel_for_(cv::Range(0, height), [&](const cv::Range& range) {
-      for (int v = range.start; v < range.end; ++v) {
-        std::mt19937_64 row_rng(mix64(noise_seed ^ mix64(static_cast<std::uint64_t>(v))));
-        auto* row = image.ptr<float>(v);
-        // Marsaglia's polar method, two normals from one 64-bit draw: 24-bit uniforms are ample
-        // for noise that is rounded to grey levels, and it halves the frame's noise cost.
-        for (int u = 0; u < width;) {
-          const std::uint64_t r = row_rng();
-          constexpr float kScale = 2.0f / 16777216.0f;
-          const float a = static_cast<float>(r >> 40) * kScale - 1.0f;
-          const float b = static_cast<float>((r >> 8) & 0xFFFFFFu) * kScale - 1.0f;
-          const float s = a * a + b * b;
-          if (s >= 1.0f || s == 0.0f) continue;
-          const float m = sigma * std::sqrt(-2.0f * std::log(s) / s);
-          row[u++] += a * m;
-          if (u < width) row[u++] += b * m;
-        }
-      }
-    });
-  }
+  if (options.noise_sigma > 0) addNoise(options.noise_sigma, noise_seed, &image);
   cv::Mat out;
   image.convertTo(out, CV_8U);  // rounds to nearest and saturates to [0, 255]
   return out;

@@ -334,7 +334,7 @@ vision::TargetSpec defaultTarget() {
 
 Transform defaultBaseTCamera() {
   // Work area around (650, 150, 300) mm; the camera about 1 m away, above and beside it, so its
-  // depth direction is mostly along the base's -y (like the seed's cell).
+  // depth direction is mostly along the base's -y (like the research report's cell).
   const Vector3 work(650, 150, 300);
   return lookAt(work + Vector3(80, 900, 430), work, Vector3(0, 0, -1), 3.0);
 }

@@ -1,12 +1,12 @@
 // The synthetic cell: a simulated robot cell with known ground truth, rendered as real images.
 //
-// Like the seed's set-up (eye-to-hand by default): a fixed camera looks at an asymmetric circle
+// Like the research report's set-up (eye-to-hand by default): a fixed camera looks at an asymmetric circle
 // grid carried by the robot flange. generateCell() draws flange poses that keep the whole board in
 // view, records them with robot noise and a few gross outliers, and keeps the truth.
 // CellRenderer turns a sample into the camera's 8-bit image through the TRUE lens model;
 // writeDataset() writes the dataset directories the calibration reads.
 //
-// The validation set plays the role of the seed's pencil-lead reference measurement: its recorded
+// The validation set plays the role of the research report's pencil-lead reference measurement: its recorded
 // poses are the exact true poses (no robot noise, no outliers), so whatever a calibrated cell
 // computes from its images can be compared with the truth.
 #pragma once

@@ -19,7 +19,7 @@ using yaml_read::MapReader;
 using yaml_read::numberText;
 
 CameraIntrinsics parseCamera(const YAML::Node& node, const std::string& file,
-                                     const std::string& key_prefix) {
+                             const std::string& key_prefix) {
   const MapReader map(node, file, key_prefix);
   map.allowOnly({"width", "height", "fx", "fy", "cx", "cy", "distortion", "calibrated"});
   CameraIntrinsics camera;

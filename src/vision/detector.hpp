@@ -20,7 +20,9 @@
 //   beyond the corner squares; where no margin is visible, the paper is taken as the light
 //   colour). Only when the colours are unclear does the angle rule above apply.
 // - AprilTags carry their identity and orientation in their code: no ambiguity.
-// A final check fits a homography to the ordered points; a labelling it does not fit is rejected.
+// A final check fits the layout locally: every 3 x 3 neighbourhood of the ordered points must be
+// the image of its object points under a homography (to a few percent of the spacing), which
+// lens distortion keeps (tested to |k1| 0.3) and a wrong labelling breaks; it is rejected.
 #pragma once
 
 #include <optional>

@@ -12,7 +12,7 @@
 
 #include "vision/detector_internal.hpp"
 
-namespace pickcell::vision::detail {
+namespace pickcell::vision::internal {
 namespace {
 
 std::optional<vpDetectorAprilTag::vpAprilTagFamily> familyFromName(std::string name) {
@@ -100,12 +100,12 @@ Detection detectAprilTags(const cv::Mat& gray, const TargetSpec& target) {
   return out;
 }
 
-}  // namespace pickcell::vision::detail
+}  // namespace pickcell::vision::internal
 
 namespace pickcell::vision {
 
 std::optional<std::vector<int>> detectAprilTagIds(const cv::Mat& gray, const std::string& family) {
-  const auto f = detail::aprilTagFamily(family);
+  const auto f = internal::aprilTagFamily(family);
   if (!f) return std::nullopt;
   vpImage<unsigned char> image;
   vpImageConvert::convert(gray, image);

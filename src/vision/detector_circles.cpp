@@ -16,7 +16,7 @@
 #include "geometry/transform.hpp"
 #include "vision/detector_internal.hpp"
 
-namespace pickcell::vision::detail {
+namespace pickcell::vision::internal {
 namespace {
 
 using Eigen::Vector2d;
@@ -368,4 +368,4 @@ std::vector<Vector2d> refineCircleCentres(const cv::Mat& gray, const std::vector
   return refined;
 }
 
-}  // namespace pickcell::vision::detail
+}  // namespace pickcell::vision::internal

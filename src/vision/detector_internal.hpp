@@ -10,7 +10,7 @@
 #include "vision/detector.hpp"
 #include "vision/target.hpp"
 
-namespace pickcell::vision::detail {
+namespace pickcell::vision::internal {
 
 /// A grid detector's points in its own row-major labelling (rows x cols).
 struct GridLabelling {
@@ -26,6 +26,36 @@ GridLabelling canonicalGridOrder(const std::vector<Eigen::Vector2d>& points,
                                  const TargetSpec& target, double ambiguity_margin_deg,
                                  const cv::Mat* gray = nullptr);
 
+/// How well a labelling (row-major, rows x cols, in objectPoints() order) fits the layout
+/// locally: each 3 x 3 window of grid points (2 x n on two-row grids) against its own homography
+/// from the object points (detector_layout.cpp).
+struct LayoutFit {
+  double worst_ratio = 0;  ///< the worst window's largest residual / that window's spacing
+  double worst_px = 0;     ///< that residual, pixels
+  int row = 0;             ///< the worst window's first row and column
+  int col = 0;
+};
+LayoutFit localLayoutFit(const std::vector<Eigen::Vector2d>& image,
+                         const std::vector<Eigen::Vector3d>& object, int rows, int cols);
+
+/// The largest LayoutFit::worst_ratio of an image of the layout. Lens distortion up to |k1| 0.3
+/// with the board filling the frame stays below 0.03 (tests/vision/test_detector_hard.cpp); a
+/// swapped point, a shifted or swapped row or a point 0.4 spacings off give 0.5 or more. The
+/// headroom is for blob centres from a coarse pyramid level (a pixel or two off at full
+/// resolution), which are checked before they are refined.
+inline constexpr double kMaxLocalLayoutRatio = 0.2;
+
+/// Homography src -> dst (normalised DLT, least squares, >= 4 points); false when degenerate.
+bool fitHomography(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst,
+                   Eigen::Matrix3d* h);
+
+/// The homography (board mm -> image) of the 3 x 3 window of grid points at object point 0: the
+/// board near that corner, undisturbed by the lens distortion elsewhere. `fallback` when the fit
+/// fails.
+Eigen::Matrix3d cornerHomography(const std::vector<Eigen::Vector2d>& image,
+                                 const std::vector<Eigen::Vector3d>& object, int rows, int cols,
+                                 const Eigen::Matrix3d& fallback);
+
 /// Refines coarse circle centres. `diameters_px` are rough blob diameters (<= 0: unknown).
 /// `dark` is the feature polarity (dark circles on a light board). A centre that cannot be
 /// refined (no clean window around it) is returned as given; `unrefined` (optional) counts them.
@@ -37,4 +67,4 @@ std::vector<Eigen::Vector2d> refineCircleCentres(const cv::Mat& gray,
 /// AprilTag detection through ViSP (detector_apriltag_visp.cpp, compiled as C++17).
 Detection detectAprilTags(const cv::Mat& gray, const TargetSpec& target);
 
-}  // namespace pickcell::vision::detail
+}  // namespace pickcell::vision::internal

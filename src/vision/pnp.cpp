@@ -119,88 +119,69 @@ std::vector<geometry::Transform> opencvPoses(const Correspondences& c) {
   return poses;
 }
 
-}  // namespace
-
-PnpResult estimatePose(const CameraIntrinsics& camera,
-                       const std::vector<Eigen::Vector3d>& object_points,
-                       const Detection& detection) {
-  PnpResult result;
-  if (!detection.found) {
-    result.failure = "no detection: " + detection.failure;
-    return result;
-  }
+// Why the detection cannot be used at all (empty when it can).
+std::string detectionFailure(const CameraIntrinsics& camera, const Detection& detection) {
+  if (!detection.found) return "no detection: " + detection.failure;
   if (detection.image_points.size() != detection.object_indices.size()) {
-    result.failure = "detection has " + std::to_string(detection.image_points.size()) +
-                     " image points but " + std::to_string(detection.object_indices.size()) +
-                     " object indices";
-    return result;
+    return "detection has " + std::to_string(detection.image_points.size()) + " image points but " +
+           std::to_string(detection.object_indices.size()) + " object indices";
   }
-  if (!(camera.fx > 0) || !(camera.fy > 0)) {
-    result.failure = "camera focal length must be > 0";
-    return result;
-  }
-  Correspondences c;
+  if (!(camera.fx > 0) || !(camera.fy > 0)) return "camera focal length must be > 0";
+  return {};
+}
+
+// Pairs each image point with its object point and its undistorted normalised coordinates.
+// Returns the failure (empty on success).
+std::string pairPoints(const CameraIntrinsics& camera,
+                       const std::vector<Eigen::Vector3d>& object_points,
+                       const Detection& detection, Correspondences* c) {
   for (std::size_t k = 0; k < detection.image_points.size(); ++k) {
     const int index = detection.object_indices[k];
     if (index < 0 || static_cast<std::size_t>(index) >= object_points.size()) {
-      result.failure = "object index " + std::to_string(index) + " out of range (target has " +
-                       std::to_string(object_points.size()) + " points)";
-      return result;
+      return "object index " + std::to_string(index) + " out of range (target has " +
+             std::to_string(object_points.size()) + " points)";
     }
     const Eigen::Vector2d& pixel = detection.image_points[k];
     const Eigen::Vector2d xy = undistortPixel(camera, pixel);
     if (!pixel.allFinite() || !xy.allFinite()) {
-      result.failure = "image point " + std::to_string(k) + " is not finite";
-      return result;
+      return "image point " + std::to_string(k) + " is not finite";
     }
-    c.object.push_back(object_points[static_cast<std::size_t>(index)]);
-    c.pixel.push_back(pixel);
-    c.normalised.push_back(xy);
+    c->object.push_back(object_points[static_cast<std::size_t>(index)]);
+    c->pixel.push_back(pixel);
+    c->normalised.push_back(xy);
   }
-  if (c.object.size() < 4) {
-    result.failure =
-        "too few points for PnP: " + std::to_string(c.object.size()) + " (need at least 4)";
-    return result;
+  if (c->object.size() < 4) {
+    return "too few points for PnP: " + std::to_string(c->object.size()) + " (need at least 4)";
   }
+  if (collinear(c->object)) {
+    return "object points are collinear: the pose about their line is undetermined";
+  }
+  return {};
+}
 
-  if (collinear(c.object)) {
-    result.failure = "object points are collinear: the pose about their line is undetermined";
-    return result;
-  }
+struct ScoredPose {
+  geometry::Transform pose;
+  double rms_px = 0;
+};
 
-  // Starting pose: the best of OpenCV's and ViSP's by pixel error through the full model.
+// Starting pose: the best of OpenCV's and ViSP's by pixel error through the full model; nullopt
+// when none puts the points in front of the camera.
+std::optional<ScoredPose> bestStart(const CameraIntrinsics& camera, const Correspondences& c) {
   std::vector<geometry::Transform> starts = opencvPoses(c);
-  if (auto visp = detail::vispPose(c.object, c.normalised)) starts.push_back(*visp);
-  std::optional<geometry::Transform> start;
-  double start_rms = std::numeric_limits<double>::infinity();
+  if (auto visp = internal::vispPose(c.object, c.normalised)) starts.push_back(*visp);
+  std::optional<ScoredPose> best;
+  double best_rms = std::numeric_limits<double>::infinity();
   for (const auto& pose : starts) {
     const double rms = reprojectionRms(camera, c, pose);
-    if (rms < start_rms) {
-      start_rms = rms;
-      start = pose;
+    if (rms < best_rms) {
+      best_rms = rms;
+      best = ScoredPose{pose, rms};
     }
   }
-  if (!start) {
-    result.failure =
-        "no initial pose: the points are degenerate (collinear or repeated?) or "
-        "the target would be behind the camera";
-    return result;
-  }
+  return best;
+}
 
-  // Refinement through the full distortion model (the starts only saw undistorted points).
-  const Eigen::AngleAxisd angle_axis(start->rotation());
-  std::array<double, 3> rotation;
-  const Eigen::Vector3d aa = angle_axis.angle() * angle_axis.axis();
-  for (int k = 0; k < 3; ++k) rotation[static_cast<std::size_t>(k)] = aa(k);
-  std::array<double, 3> translation = {start->translation().x(), start->translation().y(),
-                                       start->translation().z()};
-  const auto intrinsics = camera.parameters();
-  ceres::Problem problem;
-  for (std::size_t k = 0; k < c.object.size(); ++k) {
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 3, 3>(
-                                 new ReprojectionResidual(intrinsics, c.object[k], c.pixel[k])),
-                             nullptr, rotation.data(), translation.data());
-  }
+ceres::Solver::Options refinementOptions() {
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_QR;
   options.max_num_iterations = 50;
@@ -208,26 +189,58 @@ PnpResult estimatePose(const CameraIntrinsics& camera,
   options.parameter_tolerance = 1e-14;
   options.gradient_tolerance = 1e-16;
   options.num_threads = 1;
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
+  return options;
+}
 
-  geometry::Transform refined = *start;
-  if (summary.IsSolutionUsable()) {
-    const Eigen::Vector3d v(rotation[0], rotation[1], rotation[2]);
-    const double angle = v.norm();
-    const geometry::Matrix3 r = angle > 0 ? Eigen::AngleAxisd(angle, v / angle).toRotationMatrix()
-                                          : geometry::Matrix3::Identity();
-    refined =
-        geometry::makeTransform(r, Eigen::Vector3d(translation[0], translation[1], translation[2]));
+// Least-squares refinement of `start` on the pixel residuals through the full distortion model
+// (the starts only saw undistorted points). Returns `start` when the solve is unusable.
+geometry::Transform refinePose(const CameraIntrinsics& camera, const Correspondences& c,
+                               const geometry::Transform& start) {
+  const Eigen::Vector3d start_rotation = geometry::rotationVector(start.rotation());
+  std::array<double, 3> rotation = {start_rotation.x(), start_rotation.y(), start_rotation.z()};
+  std::array<double, 3> translation = {start.translation().x(), start.translation().y(),
+                                       start.translation().z()};
+  const auto intrinsics = camera.parameters();
+  ceres::Problem problem;
+  for (std::size_t k = 0; k < c.object.size(); ++k) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 3, 3>(
+                                 new ReprojectionResidual(intrinsics, c.object[k], c.pixel[k])),
+                             nullptr, rotation.data(), translation.data());
   }
+  ceres::Solver::Summary summary;
+  ceres::Solve(refinementOptions(), &problem, &summary);
+  if (!summary.IsSolutionUsable()) return start;
+  return geometry::makeTransform(
+      geometry::fromRotationVector(Eigen::Vector3d(rotation[0], rotation[1], rotation[2])),
+      Eigen::Vector3d(translation[0], translation[1], translation[2]));
+}
+
+}  // namespace
+
+PnpResult estimatePose(const CameraIntrinsics& camera,
+                       const std::vector<Eigen::Vector3d>& object_points,
+                       const Detection& detection) {
+  PnpResult result;
+  result.failure = detectionFailure(camera, detection);
+  Correspondences c;
+  if (result.failure.empty()) result.failure = pairPoints(camera, object_points, detection, &c);
+  if (!result.failure.empty()) return result;
+  const std::optional<ScoredPose> start = bestStart(camera, c);
+  if (!start) {
+    result.failure =
+        "no initial pose: the points are degenerate (collinear or repeated?) or "
+        "the target would be behind the camera";
+    return result;
+  }
+  const geometry::Transform refined = refinePose(camera, c, start->pose);
   const double refined_rms = reprojectionRms(camera, c, refined);
   // Keep the better of start and refinement (a failed solve must not make things worse).
-  if (refined_rms <= start_rms) {
+  if (refined_rms <= start->rms_px) {
     result.camera_T_target = refined;
     result.rms_px = refined_rms;
   } else {
-    result.camera_T_target = *start;
-    result.rms_px = start_rms;
+    result.camera_T_target = start->pose;
+    result.rms_px = start->rms_px;
   }
   if (!std::isfinite(result.rms_px)) {
     result.failure = "pose puts target points behind the camera";

@@ -8,7 +8,7 @@
 
 #include "geometry/transform.hpp"
 
-namespace pickcell::vision::detail {
+namespace pickcell::vision::internal {
 
 /// camera_T_object from undistorted normalised image points (x/z, y/z) by ViSP's vpPose
 /// (Dementhon or Lagrange, whichever has the lower residual, then ViSP's virtual visual
@@ -16,4 +16,4 @@ namespace pickcell::vision::detail {
 std::optional<geometry::Transform> vispPose(const std::vector<Eigen::Vector3d>& object_points,
                                             const std::vector<Eigen::Vector2d>& normalised);
 
-}  // namespace pickcell::vision::detail
+}  // namespace pickcell::vision::internal

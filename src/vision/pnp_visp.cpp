@@ -9,7 +9,7 @@
 
 #include "vision/pnp_internal.hpp"
 
-namespace pickcell::vision::detail {
+namespace pickcell::vision::internal {
 
 std::optional<geometry::Transform> vispPose(const std::vector<Eigen::Vector3d>& object_points,
                                             const std::vector<Eigen::Vector2d>& normalised) {
@@ -46,4 +46,4 @@ std::optional<geometry::Transform> vispPose(const std::vector<Eigen::Vector3d>& 
   return best;
 }
 
-}  // namespace pickcell::vision::detail
+}  // namespace pickcell::vision::internal

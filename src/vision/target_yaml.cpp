@@ -6,10 +6,10 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "io/errors.hpp"
 #include "geometry/pose_convention.hpp"
-#include "vision/target.hpp"
+#include "io/errors.hpp"
 #include "io/yaml_read.hpp"
+#include "vision/target.hpp"
 
 namespace pickcell::vision {
 
@@ -70,41 +70,25 @@ geometry::Transform readTagPlacement(const MapReader& tag) {
   }
 }
 
-void parseAprilTags(const MapReader& map, TargetSpec& target) {
-  map.allowOnly({"type", "family", "size_mm", "id", "tags"});
-  target.family = map.optionalText("family").value_or("36h11");
-  int codes = -1;
+// The number of valid ids of `family` (0: not checked); fails for a family ViSP does not know.
+int familyCodes(const MapReader& map, const std::string& family) {
   for (const auto& f : kFamilies) {
-    if (f.name == target.family) codes = f.codes;
+    if (f.name == family) return f.codes;
   }
-  if (codes < 0) {
-    std::string list;
-    for (const auto& f : kFamilies) list += (list.empty() ? "" : ", ") + std::string(f.name);
-    map.fail("family", "is '" + target.family + "', expected one of " + list);
-  }
-  const auto check_id = [&](const MapReader& m, int id) {
-    if (id < 0 || (codes > 0 && id >= codes)) {
-      m.fail("id", "is " + std::to_string(id) + ", expected an id of family " + target.family +
-                       (codes > 0 ? " (0.." + std::to_string(codes - 1) + ")" : " (>= 0)"));
-    }
-  };
-  // 0: no board-wide tag size given.
-  const double default_size = map.has("size_mm") ? positiveLength(map, "size_mm") : 0.0;
+  std::string list;
+  for (const auto& f : kFamilies) list += (list.empty() ? "" : ", ") + std::string(f.name);
+  map.fail("family", "is '" + family + "', expected one of " + list);
+}
 
-  if (map.has("tags") == map.has("id")) {
-    map.fail(map.has("id") ? "tags" : "id",
-             "give either 'id' (one tag at the board origin) or 'tags' (a list of "
-             "{id, size_mm, pose}), not both and not neither");
+void checkTagId(const MapReader& m, int id, int codes, const std::string& family) {
+  if (id < 0 || (codes > 0 && id >= codes)) {
+    m.fail("id", "is " + std::to_string(id) + ", expected an id of family " + family +
+                     (codes > 0 ? " (0.." + std::to_string(codes - 1) + ")" : " (>= 0)"));
   }
-  if (map.has("id")) {
-    if (default_size <= 0) map.fail("size_mm", "is missing (side of the tag's black square, mm)");
-    AprilTagSpec tag;
-    tag.id = map.integer("id");
-    check_id(map, tag.id);
-    tag.size_mm = default_size;
-    target.tags.push_back(tag);
-    return;
-  }
+}
+
+// The `tags` list: {id, size_mm (else `default_size` when > 0), pose or matrix} per tag.
+void parseTagList(const MapReader& map, int codes, double default_size, TargetSpec& target) {
   const YAML::Node list = map.get("tags");
   if (!list.IsSequence() || list.size() == 0) {
     map.fail("tags",
@@ -116,7 +100,7 @@ void parseAprilTags(const MapReader& map, TargetSpec& target) {
     tag.allowOnly({"id", "size_mm", "pose", "matrix"});
     AprilTagSpec spec;
     spec.id = tag.integer("id");
-    check_id(tag, spec.id);
+    checkTagId(tag, spec.id, codes, target.family);
     if (!seen.insert(spec.id).second) {
       tag.fail("id", "is " + std::to_string(spec.id) + ", which an earlier tag already has");
     }
@@ -130,6 +114,30 @@ void parseAprilTags(const MapReader& map, TargetSpec& target) {
     spec.board_T_tag = readTagPlacement(tag);
     target.tags.push_back(spec);
   }
+}
+
+void parseAprilTags(const MapReader& map, TargetSpec& target) {
+  map.allowOnly({"type", "family", "size_mm", "id", "tags"});
+  target.family = map.optionalText("family").value_or("36h11");
+  const int codes = familyCodes(map, target.family);
+  // 0: no board-wide tag size given.
+  const double default_size = map.has("size_mm") ? positiveLength(map, "size_mm") : 0.0;
+
+  if (map.has("tags") == map.has("id")) {
+    map.fail(map.has("id") ? "tags" : "id",
+             "give either 'id' (one tag at the board origin) or 'tags' (a list of "
+             "{id, size_mm, pose}), not both and not neither");
+  }
+  if (map.has("id")) {
+    if (default_size <= 0) map.fail("size_mm", "is missing (side of the tag's black square, mm)");
+    AprilTagSpec tag;
+    tag.id = map.integer("id");
+    checkTagId(map, tag.id, codes, target.family);
+    tag.size_mm = default_size;
+    target.tags.push_back(tag);
+    return;
+  }
+  parseTagList(map, codes, default_size, target);
 }
 
 }  // namespace

@@ -11,9 +11,10 @@
 #include <yaml-cpp/yaml.h>
 
 #include "calibration/calibration_file.hpp"
+#include "io/atomic_file.hpp"
 #include "calibration/report.hpp"
-#include "io/errors.hpp"
 #include "geometry/pose_convention.hpp"
+#include "io/errors.hpp"
 #include "support/temp_dir.hpp"
 
 namespace pickcell::calibration {
@@ -132,7 +133,7 @@ TEST(CalibrationFile, FailedWriteLeavesNothingAndKeepsTheOldFile) {
   const fs::path file = dir.path() / "c.yaml";
   std::ofstream(file) << "old";
   fs::permissions(file, fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
-  writeFileAtomically(file, "new content\n");
+  io::writeFileAtomically(file, "new content\n");
   EXPECT_EQ(readText(file), "new content\n");
   EXPECT_EQ(fs::status(file).permissions(),
             fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
@@ -225,11 +226,10 @@ TEST(Report, JsonHasTheSameContentAndParses) {
 }
 
 TEST(Report, NonFiniteNumbersBecomeNull) {
-  report::Value v = report::Value::map();
-  v.add("a", report::Value::number(std::numeric_limits<double>::quiet_NaN()));
-  v.add("b", report::Value::number(std::numeric_limits<double>::infinity()));
-  v.add("c", report::Value::number(-0.0));
-  v.add("d", report::Value::number(1e-300));
+  report::Document v = {{"a", std::numeric_limits<double>::quiet_NaN()},
+                        {"b", std::numeric_limits<double>::infinity()},
+                        {"c", -0.0},
+                        {"d", 1e-300}};
   const std::string json = report::toJson(v);
   EXPECT_EQ(json.find("nan"), std::string::npos);
   EXPECT_EQ(json.find("inf"), std::string::npos);
@@ -238,6 +238,182 @@ TEST(Report, NonFiniteNumbersBecomeNull) {
   EXPECT_TRUE(doc["b"].IsNull());
   EXPECT_EQ(doc["c"].as<double>(), 0.0);
   EXPECT_EQ(doc["d"].as<double>(), 1e-300);
+  EXPECT_EQ(report::numberText(-0.0), "0");
+  EXPECT_EQ(report::numberText(1e-4), "1e-04");
+}
+
+CalibrationRecord smallRecord() {
+  CalibrationRecord r;
+  r.robot_T_camera = geometry::fromValues(
+      geometry::PoseConvention::kMatrix,
+      std::vector<double>{1, 0, 0, 1000.5, 0, -1, 0, -0.25, 0, 0, -1, 500, 0, 0, 0, 1});
+  r.camera.width = 640;
+  r.camera.height = 480;
+  r.camera.fx = 600.125;
+  r.camera.fy = 600;
+  r.camera.cx = 320;
+  r.camera.cy = 240;
+  r.camera.distortion = {-0.1, 0.02, 1e-4, 0, 0};
+  r.camera.calibrated = true;
+  r.rms_px = 0.0123;
+  r.total = 3;
+  r.detected = 2;
+  r.used = 1;
+  r.outliers = 1;
+  r.robot_sigma_mm = 0.1;
+  r.robot_sigma_deg = 0.02;
+  r.solve_seconds = 1.5;
+  r.iterations = 7;
+  r.dataset = "/data/cell 1";
+  r.samples = {{"a.png", SampleStatus::kUsed, "", 0.01, 0.03, 0.05, 0.001, 0.5},
+               {"b \"1\".png", SampleStatus::kOutlier, "robot pose inconsistent (6.5 sigma)", 2, 5,
+                3, 0.5, 6.5},
+               {"c.png", SampleStatus::kRejected, "target not found"}};
+  return r;
+}
+
+// The exact text of the calibration file and of `calibrate --json` for smallRecord(), as the
+// writers produced it before they moved to io/: key order, layout and number format are part of
+// the format.
+const char* const kSmallYaml =
+    R"text(# pickcell calibration file. Transforms a_T_b: pose of frame b in frame a, mm and deg;
+# 'matrix' is authoritative (row-major 4x4), xyz_mm_rpy_deg is R = Rz(yaw) Ry(pitch) Rx(roll).
+format: "pickcell-calibration-1"
+mount: "eye_to_hand"
+base_T_camera:
+  matrix: [1, 0, 0, 1000.5, 0, -1, 0, -0.25, 0, 0, -1, 500, 0, 0, 0, 1]
+  xyz_mm_rpy_deg: {x: 1000.5, y: -0.25, z: 500, roll: 180, pitch: 0, yaw: 0}
+flange_T_target:
+  matrix: [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]
+  xyz_mm_rpy_deg: {x: 0, y: 0, z: 0, roll: 0, pitch: 0, yaw: 0}
+camera:
+  width: 640
+  height: 480
+  fx: 600.125
+  fy: 600
+  cx: 320
+  cy: 240
+  distortion: [-0.1, 0.02, 1e-04, 0, 0]
+  calibrated: true
+intrinsics_mode: "fixed"
+rms_px: 0.0123
+counts:
+  total: 3
+  detected: 2
+  used: 1
+  outliers: 1
+robot_sigma:
+  mm: 0.1
+  deg: 0.02
+uncertainty:
+  camera_mm: 0
+  camera_deg: 0
+solver:
+  seconds: 1.5
+  iterations: 7
+dataset: "/data/cell 1"
+samples:
+  - {image: "a.png", status: "used", rms_px: 0.01, max_px: 0.03, correction_mm: 0.05, correction_deg: 0.001, error_sigma: 0.5}
+  - {image: "b \"1\".png", status: "outlier", reason: "robot pose inconsistent (6.5 sigma)", rms_px: 2, max_px: 5, correction_mm: 3, correction_deg: 0.5, error_sigma: 6.5}
+  - {image: "c.png", status: "rejected", reason: "target not found"}
+)text";
+
+const char* const kSmallJson = R"text({
+  "format": "pickcell-calibration-1",
+  "mount": "eye_to_hand",
+  "base_T_camera": {
+    "matrix": [1, 0, 0, 1000.5, 0, -1, 0, -0.25, 0, 0, -1, 500, 0, 0, 0, 1],
+    "xyz_mm_rpy_deg": {
+      "x": 1000.5,
+      "y": -0.25,
+      "z": 500,
+      "roll": 180,
+      "pitch": 0,
+      "yaw": 0
+    }
+  },
+  "flange_T_target": {
+    "matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1],
+    "xyz_mm_rpy_deg": {
+      "x": 0,
+      "y": 0,
+      "z": 0,
+      "roll": 0,
+      "pitch": 0,
+      "yaw": 0
+    }
+  },
+  "camera": {
+    "width": 640,
+    "height": 480,
+    "fx": 600.125,
+    "fy": 600,
+    "cx": 320,
+    "cy": 240,
+    "distortion": [-0.1, 0.02, 1e-04, 0, 0],
+    "calibrated": true
+  },
+  "intrinsics_mode": "fixed",
+  "rms_px": 0.0123,
+  "counts": {
+    "total": 3,
+    "detected": 2,
+    "used": 1,
+    "outliers": 1
+  },
+  "robot_sigma": {
+    "mm": 0.1,
+    "deg": 0.02
+  },
+  "uncertainty": {
+    "camera_mm": 0,
+    "camera_deg": 0
+  },
+  "solver": {
+    "seconds": 1.5,
+    "iterations": 7
+  },
+  "dataset": "/data/cell 1",
+  "samples": [
+    {
+      "image": "a.png",
+      "status": "used",
+      "rms_px": 0.01,
+      "max_px": 0.03,
+      "correction_mm": 0.05,
+      "correction_deg": 0.001,
+      "error_sigma": 0.5
+    },
+    {
+      "image": "b \"1\".png",
+      "status": "outlier",
+      "reason": "robot pose inconsistent (6.5 sigma)",
+      "rms_px": 2,
+      "max_px": 5,
+      "correction_mm": 3,
+      "correction_deg": 0.5,
+      "error_sigma": 6.5
+    },
+    {
+      "image": "c.png",
+      "status": "rejected",
+      "reason": "target not found"
+    }
+  ]
+}
+)text";
+
+TEST(Report, CalibrationFileTextIsStable) {
+  TempDir dir;
+  const fs::path file = dir.path() / "c.yaml";
+  writeCalibrationFile(file, smallRecord());
+  EXPECT_EQ(readText(file), kSmallYaml);
+  const std::string yaml = kSmallYaml;
+  EXPECT_EQ(report::calibrationYaml(smallRecord()), yaml.substr(yaml.find("format:")));
+}
+
+TEST(Report, CalibrationJsonTextIsStable) {
+  EXPECT_EQ(report::toJson(report::calibrationDocument(smallRecord())), kSmallJson);
 }
 
 TEST(Report, VerifyDocumentHasTheDocumentedKeys) {

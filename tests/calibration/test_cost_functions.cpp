@@ -1,9 +1,12 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstdint>
+#include <memory>
 #include <random>
+#include <vector>
 
-#include <ceres/autodiff_cost_function.h>
+#include <ceres/cost_function.h>
 
 #include "calibration/closed_form.hpp"
 #include "calibration/cost_functions.hpp"
@@ -94,10 +97,12 @@ TEST_P(ChainTest, AutodiffJacobianMatchesCentralDifferences) {
       c.mount == Mount::kEyeToHand ? c.recorded_base_T_flange : c.recorded_base_T_flange.inverse();
   const Eigen::Vector3d object_point(40, 60, 0);
   const Eigen::Vector2d observed(900, 610);
-  ceres::AutoDiffCostFunction<ViewReprojectionResidual, ceres::DYNAMIC, 4, 3, 4, 3, 6, 9> cost(
-      new ViewReprojectionResidual(c.mount == Mount::kEyeInHand, link, {object_point}, {observed},
-                                   0.1),
-      2);
+  const std::unique_ptr<ceres::CostFunction> cost(ViewReprojectionResidual::Create(
+      c.mount == Mount::kEyeInHand, link, {object_point}, {observed}, 0.1));
+  ASSERT_EQ(cost->num_residuals(), 2);
+  ASSERT_EQ(cost->parameter_block_sizes(),
+            (std::vector<int32_t>{kQuaternionSize, kTranslationSize, kQuaternionSize,
+                                  kTranslationSize, kCorrectionSize, kIntrinsicsSize}));
   std::array<std::vector<double>, 6> blocks;
   const auto cq = quaternionOf(c.robot_T_camera);
   const auto ct = translationOf(c.robot_T_camera);
@@ -119,7 +124,7 @@ TEST_P(ChainTest, AutodiffJacobianMatchesCentralDifferences) {
     parameter_ptrs[b] = blocks[static_cast<std::size_t>(b)].data();
   }
   double residual[2];
-  ASSERT_TRUE(cost.Evaluate(parameter_ptrs, residual, jacobian_ptrs));
+  ASSERT_TRUE(cost->Evaluate(parameter_ptrs, residual, jacobian_ptrs));
   for (std::size_t b = 0; b < 6; ++b) {
     for (std::size_t j = 0; j < blocks[b].size(); ++j) {
       auto shifted = blocks;
@@ -128,11 +133,11 @@ TEST_P(ChainTest, AutodiffJacobianMatchesCentralDifferences) {
       const double* plus_ptrs[6];
       for (std::size_t q = 0; q < 6; ++q) plus_ptrs[q] = shifted[q].data();
       double plus[2];
-      cost.Evaluate(plus_ptrs, plus, nullptr);
+      cost->Evaluate(plus_ptrs, plus, nullptr);
       shifted[b][j] -= 2 * h;
       for (std::size_t q = 0; q < 6; ++q) plus_ptrs[q] = shifted[q].data();
       double minus[2];
-      cost.Evaluate(plus_ptrs, minus, nullptr);
+      cost->Evaluate(plus_ptrs, minus, nullptr);
       for (std::size_t r = 0; r < 2; ++r) {
         const double numeric = (plus[r] - minus[r]) / (2 * h);
         const double analytic = jacobians[b][r * blocks[b].size() + j];
@@ -169,18 +174,59 @@ TEST(CostFunctions, ResidualIsPixelErrorOverSigma) {
 }
 
 TEST(CostFunctions, PriorWeighsRotationAndTranslationSeparately) {
-  const PoseCorrectionPrior prior(1.0 / 0.001, 1.0 / 0.1);
   const double correction[6] = {0.002, 0, -0.001, 0.05, -0.3, 0};
+  const double* parameters[] = {correction};
   double r[6];
-  prior(correction, r);
+  double jacobian[36];
+  double* jacobians[] = {jacobian};
+  const std::unique_ptr<ceres::CostFunction> prior(poseCorrectionPrior(1.0 / 0.001, 1.0 / 0.1));
+  ASSERT_EQ(prior->num_residuals(), kCorrectionSize);
+  ASSERT_TRUE(prior->Evaluate(parameters, r, jacobians));
   EXPECT_NEAR(r[0], 2.0, 1e-12);
   EXPECT_NEAR(r[2], -1.0, 1e-12);
   EXPECT_NEAR(r[3], 0.5, 1e-12);
   EXPECT_NEAR(r[4], -3.0, 1e-12);
-  const PoseCorrectionPrior translation_only(0.0, 10.0);
-  translation_only(correction, r);
+  // The Jacobian is the diagonal of inverse sigmas.
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) {
+      EXPECT_EQ(jacobian[6 * i + j], i != j ? 0.0 : i < 3 ? 1000.0 : 10.0) << i << " " << j;
+    }
+  }
+  const std::unique_ptr<ceres::CostFunction> translation_only(poseCorrectionPrior(0.0, 10.0));
+  ASSERT_TRUE(translation_only->Evaluate(parameters, r, nullptr));
   EXPECT_EQ(r[0], 0.0);
   EXPECT_NEAR(r[4], -3.0, 1e-12);
+}
+
+TEST(CostFunctions, CorrectionRoundTripsThroughItsTransform) {
+  const std::array<double, 6> correction = {0.01, -0.02, 0.015, 1.5, -0.7, 2.2};
+  const auto back = correctionOf(correctionTransform(correction.data()));
+  for (std::size_t k = 0; k < 6; ++k) EXPECT_NEAR(back[k], correction[k], 1e-12) << k;
+  const std::array<double, 6> zero{};
+  EXPECT_TRUE(correctionTransform(zero.data()).isApprox(Transform::Identity()));
+}
+
+TEST(CostFunctions, CorrectionCostMatchesTheFullViewCost) {
+  const ChainCase c = makeCase(Mount::kEyeToHand);
+  const auto camera = testing::trueCamera();
+  const std::unique_ptr<ViewReprojectionResidual::Cost> view(ViewReprojectionResidual::Create(
+      false, c.recorded_base_T_flange, {Eigen::Vector3d(20, 40, 0), Eigen::Vector3d(100, 0, 0)},
+      {Eigen::Vector2d(900, 600), Eigen::Vector2d(1000, 610)}, 0.1));
+  const auto cq = quaternionOf(c.robot_T_camera);
+  const auto ct = translationOf(c.robot_T_camera);
+  const auto tq = quaternionOf(c.robot_T_target);
+  const auto tt = translationOf(c.robot_T_target);
+  const auto k = camera.parameters();
+  const std::unique_ptr<ceres::CostFunction> of_correction(ViewResidualOfCorrection::Create(
+      view->functor(), cq.data(), ct.data(), tq.data(), tt.data(), k.data()));
+  ASSERT_EQ(of_correction->num_residuals(), 4);
+  ASSERT_EQ(of_correction->parameter_block_sizes(), std::vector<int32_t>{kCorrectionSize});
+  const double* all[] = {cq.data(), ct.data(), tq.data(), tt.data(), c.correction.data(), k.data()};
+  const double* only[] = {c.correction.data()};
+  double expected[4], got[4];
+  ASSERT_TRUE(view->Evaluate(all, expected, nullptr));
+  ASSERT_TRUE(of_correction->Evaluate(only, got, nullptr));
+  for (int i = 0; i < 4; ++i) EXPECT_DOUBLE_EQ(got[i], expected[i]);
 }
 
 TEST(ClosedForm, RecoversNoiseFreeTransformsForBothMounts) {

@@ -9,8 +9,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include "calibration/dataset.hpp"
-#include "io/errors.hpp"
 #include "geometry/pose_convention.hpp"
+#include "io/errors.hpp"
 #include "support/temp_dir.hpp"
 #include "vision/target.hpp"
 
@@ -225,6 +225,70 @@ TEST(PosesCsv, RejectsBadInputNamingLineAndColumn) {
   expectCsvError(kHeader + "a.png,100,200,300,0,0,0,\n", mm, 2, "", "has 8 fields");
 }
 
+// A repeated row is a mistake in the file, whether it repeats the pose too or not.
+TEST(PosesCsv, RepeatedImagesAreAnError) {
+  const auto mm = PoseConvention::kXyzMmRpyDeg;
+  const std::string a = "a.png,500,0,300,180,0,0\n";
+  const std::string b = "b.png,520,10,300,175,2,10\n";
+  expectCsvError(kHeader + a + b + a, mm, 4, "image",
+                 "repeats line 2 (image 'a.png', same pose), expected each image once");
+  expectCsvError(kHeader + a + b + "a.png,500,0,301,180,0,0\n", mm, 4, "image",
+                 "is 'a.png' again (line 2 has it with another pose), expected one pose per image");
+  // The same file however it is written.
+  expectCsvError(kHeader + a + "# c\n./x/../a.png,501,0,300,180,0,0\n", mm, 4, "image",
+                 "line 2 has it with another pose");
+  expectCsvError(kHeader + a + "/abs/a.png,500,0,300,180,0,0\n/abs/./a.png,500,0,300,180,0,0\n", mm,
+                 4, "image", "repeats line 3");
+  // The message names the file.
+  try {
+    parsePosesCsv(kHeader + a + a, "/data/set/poses.csv", mm, "/data/set");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "/data/set/poses.csv:3: key 'image': repeats line 2 (image 'a.png', same pose), "
+              "expected each image once");
+  }
+  // Different images at the same pose are fine (several shots at one stop).
+  EXPECT_EQ(parsePosesCsv(kHeader + a + "a2.png,500,0,300,180,0,0\n", "poses.csv", mm, "d").size(),
+            2u);
+}
+
+// Values no robot reports are refused where they are written, not left to fail the solver.
+TEST(PosesCsv, NonFiniteAndAbsurdValuesAreRefusedAtTheirColumn) {
+  const auto mm = PoseConvention::kXyzMmRpyDeg;
+  expectCsvError(kHeader + "a.png,1e300,0,300,180,0,0\n", mm, 2, "x",
+                 "is '1e300', expected |x| <= 1000000 mm (1 km)");
+  expectCsvError(kHeader + "a.png,500,0,-2e6,180,0,0\n", mm, 2, "z", "is '-2e6', expected |z|");
+  expectCsvError(kHeader + "a.png,500,0,300,180,0,1e5\n", mm, 2, "yaw",
+                 "is '1e5', expected |yaw| <= 720 deg (two turns)");
+  expectCsvError(kHeader + "a.png,500,0,300,inf,0,0\n", mm, 2, "roll",
+                 "is not finite, expected a finite number");
+  expectCsvError(kHeader + "a.png,500,-infinity,300,0,0,0\n", mm, 2, "y", "is not finite");
+  expectCsvError(kHeader + "a.png,500,0,300,0,NaN,0\n", mm, 2, "pitch", "is not finite");
+  // Beyond the range of a double.
+  expectCsvError(kHeader + "a.png,1e400,0,300,0,0,0\n", mm, 2, "x",
+                 "is '1e400' (beyond a double's range), expected |x| <= 1000000 mm");
+  expectCsvError(kHeader + "a.png,500,1e-400,300,0,0,0\n", mm, 2, "y", "is '1e-400' (beyond");
+  expectCsvError("image,x,y,z,rx,ry,rz\na.png,0.5,0,0.3,0,100,0\n", PoseConvention::kXyzMRotvecRad,
+                 2, "ry", "is '100', expected |ry| <= 12.566 rad");
+  expectCsvError("image,x,y,z,rx,ry,rz\na.png,0.5,0,3000,0,0,0\n", PoseConvention::kXyzMRotvecRad,
+                 2, "z", "expected |z| <= 1000 m (1 km; values in mm need an mm pose_format");
+  expectCsvError("image,tx,ty,tz,tux,tuy,tuz\na,0.5,0,0.3,0,0,-1e10\n", PoseConvention::kXyzMThetau,
+                 2, "tuz", "expected |tuz| <= 12.566 rad");
+  expectCsvError("image,x,y,z,qw,qx,qy,qz\na,500,0,300,1,5,0,0\n", PoseConvention::kXyzMmQuatWxyz,
+                 2, "qx", "is '5', expected |qx| <= 1 (a unit quaternion)");
+  std::string matrix_header = "image";
+  for (const auto& name : geometry::columnNames(PoseConvention::kMatrix))
+    matrix_header += "," + name;
+  expectCsvError(matrix_header + "\na,1,0,0,1e300,0,1,0,0,0,0,1,0,0,0,0,1\n",
+                 PoseConvention::kMatrix, 2, "m03", "expected |m03| <= 1000000 mm");
+  expectCsvError(matrix_header + "\na,1,0,0,500,0,1e9,0,0,0,0,1,0,0,0,0,1\n",
+                 PoseConvention::kMatrix, 2, "m11", "expected |m11| <= 1 (a rotation matrix)");
+  // Large but possible values pass: 50 m along a track, an angle written as 359.5 or -540.
+  EXPECT_NO_THROW(
+      parsePosesCsv(kHeader + "a.png,50000,0,300,359.5,0,-540\n", "poses.csv", mm, "d"));
+}
+
 TEST(PosesCsv, MetresWhereMillimetresAreExpectedIsAnError) {
   const auto mm = PoseConvention::kXyzMmRpyDeg;
   expectCsvError(kHeader + "a.png,0.7,-0.03,0.41,180,0,0\nb.png,0.5,0.1,0.4,170,5,0\n", mm, 0, "",
@@ -319,6 +383,15 @@ TEST(Dataset, RejectsBadFiles) {
             "calibrated: maybe\n");
   expectInputError([&] { loadDataset(dir.path()); }, "camera.yaml", 7, "calibrated",
                    "expected true or false");
+}
+
+TEST(Dataset, RepeatedAndAbsurdRowsNameThePosesFile) {
+  TempDir dir;
+  dir.write("target.yaml", kTarget);
+  dir.write("poses.csv", kHeader + "a.png,500,0,300,180,0,0\na.png,500,0,300,180,0,0\n");
+  expectInputError([&] { loadDataset(dir.path()); }, "poses.csv", 3, "image", "repeats line 2");
+  dir.write("poses.csv", kHeader + "a.png,1e300,0,300,180,0,0\n");
+  expectInputError([&] { loadDataset(dir.path()); }, "poses.csv", 2, "x", "is '1e300', expected");
 }
 
 TEST(Names, RoundTrip) {

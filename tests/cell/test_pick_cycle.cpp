@@ -8,8 +8,8 @@
 #include <string>
 
 #include "cell/pick_cycle.hpp"
-#include "support/cell_scene.hpp"
 #include "io/errors.hpp"
+#include "support/cell_scene.hpp"
 
 namespace pickcell::cell {
 namespace {
@@ -291,15 +291,31 @@ TEST_F(PickCycleTest, ConfigErrorsNameTheKey) {
   EXPECT_EQ(keyOfError(c, frames), "jobs[0].work_T_flange");
 
   c = good;
+  c.calibration->camera.fx = 0;
+  EXPECT_EQ(keyOfError(c, frames), "calibration.camera");
+
+  c = good;
+  c.calibration->base_T_camera.matrix()(3, 3) = 0;
+  EXPECT_EQ(keyOfError(c, frames), "calibration.base_T_camera");
+}
+
+TEST_F(PickCycleTest, WorkspaceAndCycleErrorsNameTheYamlKeys) {
+  // The same keys and rules as the daemon's YAML (pickcelld.yaml `workspace:` and `cycle:`).
+  const PickCycleConfig good = cycleConfig(scene());
+  PickCycleConfig c = good;
   c.workspace.min_mm.x() = c.workspace.max_mm.x();
-  EXPECT_EQ(keyOfError(c, frames), "workspace.max_mm");
+  EXPECT_EQ(keyOfError(c, frames), "workspace.max");
 
   c = good;
   c.workspace.min_mm.y() = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(keyOfError(c, frames), "workspace.min_mm");
+  EXPECT_EQ(keyOfError(c, frames), "workspace.min");
 
   c = good;
   c.workspace.max_tilt_deg = -1;
+  EXPECT_EQ(keyOfError(c, frames), "workspace.max_tilt_deg");
+
+  c = good;
+  c.workspace.max_tilt_deg = 0;  // as the daemon's YAML check: 0 < deg <= 180
   EXPECT_EQ(keyOfError(c, frames), "workspace.max_tilt_deg");
 
   c = good;
@@ -308,19 +324,11 @@ TEST_F(PickCycleTest, ConfigErrorsNameTheKey) {
 
   c = good;
   c.grab_timeout = std::chrono::milliseconds(0);
-  EXPECT_EQ(keyOfError(c, frames), "grab_timeout_ms");
+  EXPECT_EQ(keyOfError(c, frames), "cycle.grab_timeout_ms");
 
   c = good;
   c.max_reprojection_rms_px = 0;
-  EXPECT_EQ(keyOfError(c, frames), "max_reprojection_rms_px");
-
-  c = good;
-  c.calibration->camera.fx = 0;
-  EXPECT_EQ(keyOfError(c, frames), "calibration.camera");
-
-  c = good;
-  c.calibration->base_T_camera.matrix()(3, 3) = 0;
-  EXPECT_EQ(keyOfError(c, frames), "calibration.base_T_camera");
+  EXPECT_EQ(keyOfError(c, frames), "cycle.max_reprojection_rms_px");
 }
 
 TEST_F(PickCycleTest, ConfigErrorNamesTheFile) {

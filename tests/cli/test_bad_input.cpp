@@ -221,7 +221,7 @@ TEST_F(BadInput, ImportVispProblems) {
 
   // A non-empty output directory needs --force.
   dir_.write("o/keep.txt", "x");
-  r = runPickcell({"import-visp", PICKCELL_SHARED_DIR "/datasets/visp/data-eye-in-hand",
+  r = runPickcell({"import-visp", PICKCELL_DATA_DIR "/visp/data-eye-in-hand",
                    (dir_ / "o").string()});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("not empty; use --force"), std::string::npos) << r.err;

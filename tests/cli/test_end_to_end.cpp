@@ -136,7 +136,7 @@ struct VispCase {
 
 void runVisp(const VispCase& c, const std::vector<std::string>& import_options) {
   TempDir dir;
-  const std::string src = std::string(PICKCELL_SHARED_DIR "/datasets/visp/") + c.folder;
+  const std::string src = std::string(PICKCELL_DATA_DIR "/visp/") + c.folder;
   const std::string set = (dir / "set").string();
   std::vector<std::string> args = {"import-visp", src, set};
   args.insert(args.end(), import_options.begin(), import_options.end());

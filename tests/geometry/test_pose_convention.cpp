@@ -96,42 +96,42 @@ TEST(PoseConvention, WrongCountAndNonRigidMatrixAreRejected) {
   EXPECT_THROW(fromValues(PoseConvention::kXyzMmRpyDeg, nan_pose), std::invalid_argument);
 }
 
-// The seed's equation (4), in the passive form it prints, is the inverse of the active pose with
-// the same angles, the translation given along the new frame's axes.
-TEST(SeedPose, PrintedPassiveProductIsInverseOfActivePose) {
+// The research report's equation (4), in the passive form it prints, is the inverse of the active
+// pose with the same angles, the translation given along the new frame's axes.
+TEST(ReportPose, PrintedPassiveProductIsInverseOfActivePose) {
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> angle(-179.0, 179.0);
   std::uniform_real_distribution<double> pitch(-89.0, 89.0);
   std::uniform_real_distribution<double> t(-1000.0, 1000.0);
   for (int i = 0; i < 200; ++i) {
-    const SeedPose seed{t(rng), t(rng), t(rng), angle(rng), pitch(rng), angle(rng)};
-    const Transform a_T_b = fromSeedPose(seed);
-    EXPECT_LT((seedPassiveMatrix(seed) * a_T_b.matrix() - Matrix4::Identity()).norm(), 1e-9);
-    const SeedPose back = toSeedPose(a_T_b);
-    EXPECT_NEAR(back.tx_mm, seed.tx_mm, 1e-8);
-    EXPECT_NEAR(back.ty_mm, seed.ty_mm, 1e-8);
-    EXPECT_NEAR(back.tz_mm, seed.tz_mm, 1e-8);
-    EXPECT_NEAR(back.phi_deg, seed.phi_deg, 1e-8);
-    EXPECT_NEAR(back.theta_deg, seed.theta_deg, 1e-8);
-    EXPECT_NEAR(back.psi_deg, seed.psi_deg, 1e-8);
+    const ReportPose pose{t(rng), t(rng), t(rng), angle(rng), pitch(rng), angle(rng)};
+    const Transform a_T_b = fromReportPose(pose);
+    EXPECT_LT((reportPassiveMatrix(pose) * a_T_b.matrix() - Matrix4::Identity()).norm(), 1e-9);
+    const ReportPose back = toReportPose(a_T_b);
+    EXPECT_NEAR(back.tx_mm, pose.tx_mm, 1e-8);
+    EXPECT_NEAR(back.ty_mm, pose.ty_mm, 1e-8);
+    EXPECT_NEAR(back.tz_mm, pose.tz_mm, 1e-8);
+    EXPECT_NEAR(back.phi_deg, pose.phi_deg, 1e-8);
+    EXPECT_NEAR(back.theta_deg, pose.theta_deg, 1e-8);
+    EXPECT_NEAR(back.psi_deg, pose.psi_deg, 1e-8);
   }
 }
 
-TEST(SeedPose, AnglesAreTheRpyOfTheActivePose) {
-  const SeedPose seed{0, 0, 0, 179.92, 0.0002, 90.004};  // Table 1's target orientation
-  const XyzRpy rpy = toXyzMmRpyDeg(fromSeedPose(seed));
+TEST(ReportPose, AnglesAreTheRpyOfTheActivePose) {
+  const ReportPose pose{0, 0, 0, 179.92, 0.0002, 90.004};  // Table 1's target orientation
+  const XyzRpy rpy = toXyzMmRpyDeg(fromReportPose(pose));
   EXPECT_NEAR(rpy.roll_deg, 179.92, 1e-9);
   EXPECT_NEAR(rpy.pitch_deg, 0.0002, 1e-9);
   EXPECT_NEAR(rpy.yaw_deg, 90.004, 1e-9);
 }
 
-TEST(SeedPose, PassiveRotationMatchesPrintedEntries) {
+TEST(ReportPose, PassiveRotationMatchesPrintedEntries) {
   // Rx(phi) as printed: [[1,0,0],[0,c,s],[0,-s,c]]: a point on B's y axis (0,1,0) in A is seen in B
   // at (0, cos phi, -sin phi).
-  const Matrix4 g = seedPassiveMatrix({0, 0, 0, 30, 0, 0});
+  const Matrix4 g = reportPassiveMatrix({0, 0, 0, 30, 0, 0});
   EXPECT_NEAR(g(1, 2), std::sin(degToRad(30)), 1e-12);
   EXPECT_NEAR(g(2, 1), -std::sin(degToRad(30)), 1e-12);
-  const Matrix4 tz = seedPassiveMatrix({5, 6, 7, 0, 0, 0});
+  const Matrix4 tz = reportPassiveMatrix({5, 6, 7, 0, 0, 0});
   EXPECT_DOUBLE_EQ(tz(0, 3), -5);
   EXPECT_DOUBLE_EQ(tz(2, 3), -7);
 }

@@ -17,6 +17,7 @@
 #include "vision/camera_model.hpp"
 #include "sim/render.hpp"
 #include "vision/target.hpp"
+#include "support/test_scenes.hpp"
 
 namespace pickcell::vision {
 using namespace pickcell::sim;  // the renderer draws the test images
@@ -28,18 +29,6 @@ using geometry::rotX;
 using geometry::rotY;
 using geometry::rotZ;
 using geometry::Transform;
-
-CameraIntrinsics distortedCamera() {
-  CameraIntrinsics c;
-  c.width = 800;
-  c.height = 600;
-  c.fx = 905.0;
-  c.fy = 901.5;
-  c.cx = 412.3;
-  c.cy = 289.6;
-  c.distortion = {-0.25, 0.12, 1.2e-3, -8e-4, 0.0};
-  return c;
-}
 
 TargetSpec circleGrid(TargetType type) {
   TargetSpec t;
@@ -143,7 +132,7 @@ CentroidErrors measureCircles(const CameraIntrinsics& camera, const TargetSpec& 
 }
 
 TEST(Render, CircleCentroidsMatchTheTrueDiskImageWithDistortionAndTilt) {
-  const CameraIntrinsics camera = distortedCamera();
+  const CameraIntrinsics camera = testing::strongBarrelCamera();
   for (auto type : {TargetType::kCirclesAsymmetric, TargetType::kCirclesSymmetric}) {
     const TargetSpec target = circleGrid(type);
     const CentroidErrors e = measureCircles(camera, target, tiltedPose(target), exactOptions());
@@ -154,7 +143,7 @@ TEST(Render, CircleCentroidsMatchTheTrueDiskImageWithDistortionAndTilt) {
 }
 
 TEST(Render, CircleCentroidsFrontoParallelAtSubpixelOffsets) {
-  CameraIntrinsics camera = distortedCamera();
+  CameraIntrinsics camera = testing::strongBarrelCamera();
   camera.distortion = {};
   const TargetSpec target = circleGrid(TargetType::kCirclesAsymmetric);
   // A quarter-pixel shift: catches a half-pixel convention error or a biased sample pattern.
@@ -167,7 +156,7 @@ TEST(Render, CircleCentroidsFrontoParallelAtSubpixelOffsets) {
 }
 
 TEST(Render, BlurKeepsCircleCentroids) {
-  const CameraIntrinsics camera = distortedCamera();
+  const CameraIntrinsics camera = testing::strongBarrelCamera();
   const TargetSpec target = circleGrid(TargetType::kCirclesAsymmetric);
   RenderOptions options = exactOptions();
   options.blur_sigma_px = 0.8;
@@ -176,7 +165,7 @@ TEST(Render, BlurKeepsCircleCentroids) {
 }
 
 TEST(Render, ChessboardCornersMatchProjectedCorners) {
-  CameraIntrinsics camera = distortedCamera();
+  CameraIntrinsics camera = testing::strongBarrelCamera();
   camera.distortion = {-0.12, 0.05, 5e-4, -3e-4, 0.0};
   TargetSpec target;
   target.type = TargetType::kChessboard;
@@ -213,7 +202,7 @@ TEST(Render, ChessboardCornersMatchProjectedCorners) {
 }
 
 TEST(Render, NoiseHasTheRequestedSigma) {
-  const CameraIntrinsics camera = distortedCamera();
+  const CameraIntrinsics camera = testing::strongBarrelCamera();
   const TargetSpec target = circleGrid(TargetType::kCirclesAsymmetric);
   RenderOptions options;
   options.noise_sigma = 3.0;
@@ -231,7 +220,7 @@ TEST(Render, NoiseHasTheRequestedSigma) {
 }
 
 TEST(Render, DeterministicForASeedAndAnyThreadCount) {
-  const CameraIntrinsics camera = distortedCamera();
+  const CameraIntrinsics camera = testing::strongBarrelCamera();
   const TargetSpec target = circleGrid(TargetType::kCirclesAsymmetric);
   const Transform pose = tiltedPose(target);
   const RenderOptions options;
@@ -251,7 +240,7 @@ TEST(Render, DeterministicForASeedAndAnyThreadCount) {
 }
 
 TEST(Render, LightOnDarkSwapsBoardAndFeature) {
-  const CameraIntrinsics camera = distortedCamera();
+  const CameraIntrinsics camera = testing::strongBarrelCamera();
   const TargetSpec target = circleGrid(TargetType::kCirclesAsymmetric);
   const Transform pose = tiltedPose(target);
   RenderOptions options = exactOptions();
@@ -282,7 +271,7 @@ TEST(Render, LightOnDarkSwapsBoardAndFeature) {
 }
 
 TEST(Render, RayGridInvertsTheProjection) {
-  const CameraIntrinsics camera = distortedCamera();
+  const CameraIntrinsics camera = testing::strongBarrelCamera();
   const PixelRayGrid grid(camera);
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-0.5, camera.width - 0.5);
@@ -302,7 +291,7 @@ TEST(Render, RayGridInvertsTheProjection) {
 }
 
 TEST(Render, RejectsAprilTagAndBadOptions) {
-  const CameraIntrinsics camera = distortedCamera();
+  const CameraIntrinsics camera = testing::strongBarrelCamera();
   TargetSpec tags;
   tags.type = TargetType::kAprilTag;
   tags.tags.push_back({});

@@ -11,29 +11,17 @@
 
 #include "camera/camera_config.hpp"
 #include "geometry/pose_convention.hpp"
+#include "support/test_scenes.hpp"
 
 namespace pickcell::camera::testing {
 
 inline vision::CameraIntrinsics testIntrinsics() {
-  vision::CameraIntrinsics k;
-  k.width = 512;
-  k.height = 512;
-  k.fx = 700;
-  k.fy = 700;
-  k.cx = 256.5;
-  k.cy = 250.0;
-  k.distortion = {-0.05, 0.01, 0.0005, -0.0003, 0};
-  return k;
+  return pickcell::testing::makeCamera(512, 512, 700, 700, 256.5, 250.0,
+                                       {-0.05, 0.01, 0.0005, -0.0003, 0});
 }
 
 inline vision::TargetSpec testTarget() {
-  vision::TargetSpec t;
-  t.type = vision::TargetType::kCirclesAsymmetric;
-  t.rows = 4;
-  t.cols = 5;
-  t.spacing_mm = 20;
-  t.diameter_mm = 10;
-  return t;
+  return pickcell::testing::makeGrid(vision::TargetType::kCirclesAsymmetric, 4, 5, 20, 10);
 }
 
 /// Target centre roughly on the optical axis, tilted, 600 mm away.

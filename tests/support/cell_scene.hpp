@@ -24,8 +24,8 @@
 #include "cell/register_map.hpp"
 #include "geometry/pose_convention.hpp"
 #include "geometry/transform.hpp"
-#include "sim/synth_cell.hpp"
 #include "sim/render.hpp"
+#include "sim/synth_cell.hpp"
 #include "vision/target.hpp"
 
 namespace pickcell::cell::celltest {

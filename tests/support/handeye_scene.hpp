@@ -12,8 +12,12 @@
 #include "geometry/transform.hpp"
 #include "vision/camera_model.hpp"
 #include "vision/target.hpp"
+#include "support/test_scenes.hpp"
 
 namespace pickcell::calibration::testing {
+
+using pickcell::testing::makeCamera;
+using pickcell::testing::makeGrid;
 
 using geometry::Transform;
 
@@ -44,46 +48,23 @@ struct Scene {
 };
 
 inline vision::TargetSpec sceneTarget() {
-  vision::TargetSpec target;
-  target.type = vision::TargetType::kCirclesAsymmetric;
-  target.rows = 7;
-  target.cols = 9;
-  target.spacing_mm = 20;
-  target.diameter_mm = 12;
-  return target;
+  return makeGrid(vision::TargetType::kCirclesAsymmetric, 7, 9, 20, 12);
 }
 
 inline vision::CameraIntrinsics trueCamera() {
-  vision::CameraIntrinsics c;
-  c.width = 1920;
-  c.height = 1200;
-  c.fx = 2412.0;
-  c.fy = 2409.5;
-  c.cx = 968.3;
-  c.cy = 594.1;
-  c.distortion = {-0.085, 0.14, 0.0006, -0.0004, 0.0};
-  c.calibrated = true;
-  return c;
+  return makeCamera(1920, 1200, 2412.0, 2409.5, 968.3, 594.1, {-0.085, 0.14, 0.0006, -0.0004, 0.0},
+                    true);
 }
 
 /// The datasheet values an integrator would start from: fx off by ~1.5 %, centre at the image
 /// centre, no distortion.
 inline vision::CameraIntrinsics nominalCamera() {
-  vision::CameraIntrinsics c;
-  c.width = 1920;
-  c.height = 1200;
-  c.fx = c.fy = 2375.0;
-  c.cx = 960.0;
-  c.cy = 600.0;
-  return c;
+  return makeCamera(1920, 1200, 2375.0, 2375.0, 960.0, 600.0);
 }
 
 /// A rigid transform from a rotation vector (rad) and a translation (mm).
 inline Transform fromVectors(const Eigen::Vector3d& w, const Eigen::Vector3d& t) {
-  const double angle = w.norm();
-  const Eigen::Matrix3d r = angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
-                                      : Eigen::Matrix3d::Identity();
-  return geometry::makeTransform(r, t);
+  return geometry::makeTransform(geometry::fromRotationVector(w), t);
 }
 
 inline Scene makeScene(const SceneConfig& config) {

@@ -22,6 +22,7 @@ GrabResult ScriptedCamera::grab(std::chrono::milliseconds timeout) {
     result.image = step.image.clone();
     result.timestamp = std::chrono::steady_clock::now();
     result.frame_counter = ++counter_;
+    result.simulated_truth = step.simulated_truth;
   }
   return result;
 }

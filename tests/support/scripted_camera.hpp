@@ -3,6 +3,7 @@
 #pragma once
 
 #include <deque>
+#include <optional>
 #include <vector>
 
 #include "camera/camera.hpp"
@@ -13,13 +14,20 @@ class ScriptedCamera : public Camera {
  public:
   struct Step {
     GrabStatus status = GrabStatus::kOk;
-    cv::Mat image;        ///< for kOk; must be CV_8UC1
-    std::string message;  ///< for the other statuses
+    cv::Mat image;                                  ///< for kOk; must be CV_8UC1
+    std::string message;                            ///< for the other statuses
+    std::optional<SimulatedTruth> simulated_truth;  ///< for kOk: returned with the frame
   };
-  static Step frame(cv::Mat image) { return {GrabStatus::kOk, std::move(image), {}}; }
-  static Step timeout() { return {GrabStatus::kTimeout, {}, "scripted timeout"}; }
-  static Step disconnected() { return {GrabStatus::kDisconnected, {}, "scripted disconnect"}; }
-  static Step error(std::string message) { return {GrabStatus::kError, {}, std::move(message)}; }
+  static Step frame(cv::Mat image) { return {GrabStatus::kOk, std::move(image), {}, {}}; }
+  /// A frame that says what it shows, like the sim driver's.
+  static Step simulatedFrame(cv::Mat image, SimulatedTruth truth) {
+    return {GrabStatus::kOk, std::move(image), {}, std::move(truth)};
+  }
+  static Step timeout() { return {GrabStatus::kTimeout, {}, "scripted timeout", {}}; }
+  static Step disconnected() { return {GrabStatus::kDisconnected, {}, "scripted disconnect", {}}; }
+  static Step error(std::string message) {
+    return {GrabStatus::kError, {}, std::move(message), {}};
+  }
 
   /// `loop`: start again at the first step after the last; otherwise further grabs return kError
   /// "script exhausted".

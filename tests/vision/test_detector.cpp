@@ -15,11 +15,12 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "geometry/transform.hpp"
+#include "sim/render.hpp"
 #include "sim/synth_cell.hpp"
+#include "support/test_scenes.hpp"
 #include "vision/camera_model.hpp"
 #include "vision/detector.hpp"
 #include "vision/detector_internal.hpp"
-#include "sim/render.hpp"
 #include "vision/target.hpp"
 
 namespace pickcell::vision {
@@ -35,39 +36,11 @@ using geometry::rotX;
 using geometry::rotY;
 using geometry::rotZ;
 using geometry::Transform;
-
-CameraIntrinsics fullHdCamera() {
-  CameraIntrinsics c;
-  c.width = 1920;
-  c.height = 1200;
-  c.fx = 2400.0;
-  c.fy = 2398.0;
-  c.cx = 963.5;
-  c.cy = 597.2;
-  c.distortion = {-0.12, 0.09, 4e-4, -3e-4, 0.0};
-  return c;
-}
-
-CameraIntrinsics smallCamera() {
-  CameraIntrinsics c;
-  c.width = 640;
-  c.height = 480;
-  c.fx = 800.0;
-  c.fy = 800.0;
-  c.cx = 321.0;
-  c.cy = 238.5;
-  c.distortion = {-0.15, 0.05, 0.0, 0.0, 0.0};
-  return c;
-}
+using testing::fullHdCamera;
+using testing::smallCamera;
 
 TargetSpec grid(TargetType type, int rows, int cols, double spacing, double diameter) {
-  TargetSpec t;
-  t.type = type;
-  t.rows = rows;
-  t.cols = cols;
-  t.spacing_mm = spacing;
-  t.diameter_mm = diameter;
-  return t;
+  return testing::makeGrid(type, rows, cols, spacing, diameter);
 }
 
 Vector3d boardCentre(const TargetSpec& t) {
@@ -499,7 +472,7 @@ TEST(DetectorOrder, MirroredAndRotatedLabellingsAreCanonicalised) {
     }
   }
   for (const auto* input : {&truth, &mirrored}) {
-    const auto out = detail::canonicalGridOrder(*input, t, 20.0);
+    const auto out = internal::canonicalGridOrder(*input, t, 20.0);
     ASSERT_TRUE(out.ok) << out.failure;
     for (std::size_t k = 0; k < truth.size(); ++k)
       EXPECT_NEAR((out.points[k] - truth[k]).norm(), 0, 1e-9);
@@ -507,7 +480,7 @@ TEST(DetectorOrder, MirroredAndRotatedLabellingsAreCanonicalised) {
   // A shuffled set is no labelling of the layout.
   std::vector<Vector2d> shuffled = truth;
   std::swap(shuffled[0], shuffled[7]);
-  const auto bad = detail::canonicalGridOrder(shuffled, t, 20.0);
+  const auto bad = internal::canonicalGridOrder(shuffled, t, 20.0);
   EXPECT_FALSE(bad.ok);
   EXPECT_NE(bad.failure.find("do not form"), std::string::npos) << bad.failure;
 }
@@ -518,7 +491,11 @@ TEST(Detector, FailuresSaySpecificallyWhy) {
   const TargetSpec t = grid(TargetType::kCirclesAsymmetric, 7, 3, 20.0, 10.0);
   const Detection blank = detectTarget(cv::Mat(480, 640, CV_8U, cv::Scalar(128)), t);
   EXPECT_FALSE(blank.found);
-  EXPECT_NE(blank.failure.find("target not found: 0 circle candidates"), std::string::npos)
+  EXPECT_EQ(blank.failure.rfind("target not found", 0), 0u) << blank.failure;
+  // Both polarities were searched, and the message says so.
+  EXPECT_NE(blank.failure.find("dark circles: 0 circle candidates"), std::string::npos)
+      << blank.failure;
+  EXPECT_NE(blank.failure.find("light circles: 0 circle candidates"), std::string::npos)
       << blank.failure;
   const Detection colour = detectTarget(cv::Mat(480, 640, CV_8UC3, cv::Scalar(0, 0, 0)), t);
   EXPECT_FALSE(colour.found);
@@ -540,8 +517,8 @@ TEST(Detector, FailuresSaySpecificallyWhy) {
 // --- Real images (ViSP's Franka data) -----------------------------------------------------------
 
 std::string vispImage(const std::string& folder, int n) {
-  return std::string(PICKCELL_SHARED_DIR) + "/datasets/visp/" + folder + "/franka_image-" +
-         std::to_string(n) + ".png";
+  return std::string(PICKCELL_DATA_DIR) + "/visp/" + folder + "/franka_image-" + std::to_string(n) +
+         ".png";
 }
 
 TEST(DetectorReal, ChessboardEyeInHand) {

@@ -18,6 +18,7 @@
 #include "vision/pnp.hpp"
 #include "sim/render.hpp"
 #include "vision/target.hpp"
+#include "support/test_scenes.hpp"
 
 namespace pickcell::vision {
 using namespace pickcell::sim;  // the renderer draws the test images
@@ -33,28 +34,6 @@ using geometry::rotY;
 using geometry::rotZ;
 using geometry::Transform;
 using geometry::translationDistance;
-
-CameraIntrinsics camera1920() {
-  CameraIntrinsics c;
-  c.width = 1920;
-  c.height = 1200;
-  c.fx = 2400.0;
-  c.fy = 2398.0;
-  c.cx = 963.5;
-  c.cy = 597.2;
-  c.distortion = {-0.12, 0.09, 4e-4, -3e-4, 0.01};
-  return c;
-}
-
-TargetSpec asymmetricGrid() {
-  TargetSpec t;
-  t.type = TargetType::kCirclesAsymmetric;
-  t.rows = 11;
-  t.cols = 4;
-  t.spacing_mm = 20.0;
-  t.diameter_mm = 12.0;
-  return t;
-}
 
 // ViSP pose vector [tx ty tz (m), theta-u (rad)] as a transform in mm.
 Transform thetaUPose(const std::vector<double>& v) {
@@ -85,8 +64,8 @@ Detection project(const CameraIntrinsics& camera, const std::vector<Vector3d>& o
 }
 
 TEST(Pnp, ExactCorrespondencesGiveTheExactPose) {
-  const CameraIntrinsics camera = camera1920();
-  const auto obj = objectPoints(asymmetricGrid());
+  const CameraIntrinsics camera = testing::fullHdCamera(0.01);
+  const auto obj = objectPoints(testing::asymmetricGrid());
   std::mt19937_64 rng(1);
   const Transform truth = poseAt1m();
   const PnpResult r = estimatePose(camera, obj, project(camera, obj, truth, 0.0, &rng));
@@ -97,8 +76,8 @@ TEST(Pnp, ExactCorrespondencesGiveTheExactPose) {
 }
 
 TEST(Pnp, NoisyCorrespondencesStayClose) {
-  const CameraIntrinsics camera = camera1920();
-  const auto obj = objectPoints(asymmetricGrid());
+  const CameraIntrinsics camera = testing::fullHdCamera(0.01);
+  const auto obj = objectPoints(testing::asymmetricGrid());
   std::mt19937_64 rng(2);
   const Transform truth = poseAt1m();
   double worst_mm = 0;
@@ -131,7 +110,7 @@ TEST(Pnp, NonCoplanarPointsAndSubsets) {
   b.board_T_tag = makeTransform(rotY(degToRad(40)), Vector3d(80, 0, 10));
   t.tags = {a, b};
   const auto obj = objectPoints(t);
-  const CameraIntrinsics camera = camera1920();
+  const CameraIntrinsics camera = testing::fullHdCamera(0.01);
   std::mt19937_64 rng(3);
   const Transform truth = makeTransform(rotX(degToRad(-15)), Vector3d(10, 5, 600));
   Detection d = project(camera, obj, truth, 0.0, &rng);
@@ -148,8 +127,8 @@ TEST(Pnp, NonCoplanarPointsAndSubsets) {
 }
 
 TEST(Pnp, DegenerateInputReturnsAReason) {
-  const CameraIntrinsics camera = camera1920();
-  const auto obj = objectPoints(asymmetricGrid());
+  const CameraIntrinsics camera = testing::fullHdCamera(0.01);
+  const auto obj = objectPoints(testing::asymmetricGrid());
   std::mt19937_64 rng(4);
   Detection d = project(camera, obj, poseAt1m(), 0.0, &rng);
   Detection three = d;
@@ -184,8 +163,8 @@ TEST(Pnp, DegenerateInputReturnsAReason) {
 }
 
 TEST(Pnp, RenderedImageEndToEnd) {
-  const CameraIntrinsics camera = camera1920();
-  const TargetSpec t = asymmetricGrid();
+  const CameraIntrinsics camera = testing::fullHdCamera(0.01);
+  const TargetSpec t = testing::asymmetricGrid();
   const auto obj = objectPoints(t);
   const PixelRayGrid rays(camera);
   std::mt19937_64 rng(5);
@@ -229,7 +208,7 @@ TEST(PnpReal, AprilTagMatchesViSPsOwnPose) {
   tag.size_mm = 48.0;
   t.tags = {tag};
   const cv::Mat image = cv::imread(
-      std::string(PICKCELL_SHARED_DIR) + "/datasets/visp/data-eye-to-hand/franka_image-1.png",
+      std::string(PICKCELL_DATA_DIR) + "/visp/data-eye-to-hand/franka_image-1.png",
       cv::IMREAD_GRAYSCALE);
   ASSERT_FALSE(image.empty());
   const PnpResult r = estimatePose(camera, objectPoints(t), detectTarget(image, t));
@@ -290,7 +269,7 @@ TEST(PnpReal, ChessboardEyeInHandIsOneFixedBoard) {
   // The ViSP team's published eMc (README of the dataset).
   const Transform flange_T_camera =
       thetaUPose({0.05772, -0.03392, -0.04228, 0.001784, 0.009174, 1.581782});
-  const std::string dir = std::string(PICKCELL_SHARED_DIR) + "/datasets/visp/data-eye-in-hand/";
+  const std::string dir = std::string(PICKCELL_DATA_DIR) + "/visp/data-eye-in-hand/";
   std::vector<Transform> base_T_board;
   for (int n = 1; n <= 8; ++n) {
     const cv::Mat image =

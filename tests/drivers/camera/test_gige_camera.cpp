@@ -117,6 +117,7 @@ TEST(GigeCamera, LoopbackSoftwareTriggerDeliversTheServedImageFresh) {
     EXPECT_GE(r.timestamp, before);
     // Every packet made it through in order: the image is the rendered one, bit for bit.
     EXPECT_EQ(cv::norm(r.image, rendered, cv::NORM_INF), 0) << "grab " << i;
+    EXPECT_FALSE(r.simulated_truth.has_value()) << "a real camera knows no truth";
     if (i > 1) {
       EXPECT_EQ(r.device_frame_id, previous_id + 1) << "one trigger, one frame";
     }

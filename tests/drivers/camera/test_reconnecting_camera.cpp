@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
 #include "camera/reconnecting_camera.hpp"
-#include "support/scripted_camera.hpp"
 #include "io/errors.hpp"
+#include "support/scripted_camera.hpp"
 
 namespace pickcell::camera {
 namespace {
@@ -117,6 +117,26 @@ TEST(ReconnectingCamera, LossMidRunReopensAndKeepsTheFrameCounterIncreasing) {
   EXPECT_EQ(back.frame_counter, 3u);  // the inner camera restarted at 1
   EXPECT_EQ(h.attempts_ms, (std::vector<std::int64_t>{0, 110}));
   EXPECT_EQ(camera.info().driver, "scripted");
+}
+
+TEST(ReconnectingCamera, PassesTheSimulatedTruthOfEachFrameOn) {
+  Harness h;
+  const SimulatedTruth truth{
+      1, geometry::makeTransform(geometry::rotZ(0.1), geometry::Vector3(1, 2, 300))};
+  h.script = {ScriptedCamera::simulatedFrame(frame(1), truth), ScriptedCamera::frame(frame(2)),
+              ScriptedCamera::disconnected()};
+  ReconnectingCamera camera(h.opener(), policy(), h.clock());
+  const GrabResult first = camera.grab(milliseconds(5));
+  ASSERT_TRUE(first.simulated_truth.has_value());
+  EXPECT_EQ(first.simulated_truth->pose_index, 1u);
+  EXPECT_TRUE(first.simulated_truth->camera_T_target.isApprox(truth.camera_T_target));
+  EXPECT_FALSE(camera.grab(milliseconds(5)).simulated_truth.has_value());
+  EXPECT_FALSE(camera.grab(milliseconds(5)).simulated_truth.has_value());  // the loss
+  h.at(100);
+  const GrabResult back = camera.grab(milliseconds(5));  // reopened: the script starts again
+  ASSERT_TRUE(back.ok()) << back.message;
+  ASSERT_TRUE(back.simulated_truth.has_value());
+  EXPECT_EQ(back.simulated_truth->pose_index, 1u);
 }
 
 TEST(ReconnectingCamera, ConsecutiveTimeoutsCountAsALoss) {

@@ -1,6 +1,7 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
 
 #include "camera/sim_camera.hpp"
 #include "io/errors.hpp"
@@ -78,6 +79,54 @@ TEST(SimCamera, JitterMovesTheTargetInItsPlaneWithinTheAmplitudeAndTruthMatchesT
   SimCamera replay(config);
   replay.grab(milliseconds(100));
   EXPECT_TRUE(replay.lastTruth()->camera_T_target.isApprox(seen[0]));
+}
+
+TEST(SimCamera, EveryFrameCarriesItsTruth) {
+  SimCameraConfig config = testing::testSimConfig();
+  config.camera_T_targets = {testing::testPose(-80, -30, 0), testing::testPose(-60, -10, 15)};
+  config.jitter = {3.0, 2.0};
+  SimCamera camera(config);
+  for (int i = 0; i < 3; ++i) {
+    const GrabResult r = camera.grab(milliseconds(100));
+    ASSERT_TRUE(r.ok()) << r.message;
+    ASSERT_TRUE(r.simulated_truth.has_value());
+    EXPECT_EQ(r.simulated_truth->pose_index, static_cast<std::size_t>(i % 2));
+    // The same truth as lastTruth(), which it supersedes.
+    EXPECT_EQ(camera.lastTruth()->pose_index, r.simulated_truth->pose_index);
+    EXPECT_TRUE(camera.lastTruth()->camera_T_target.isApprox(r.simulated_truth->camera_T_target));
+    EXPECT_LT(testing::worstCentroidError(r.image, config.intrinsics, config.target,
+                                          r.simulated_truth->camera_T_target),
+              0.15);
+  }
+}
+
+TEST(SimCamera, IsTheSceneFrameForFrame) {
+  SimCameraConfig config = testing::testSimConfig();
+  config.camera_T_targets = {testing::testPose(-80, -30, 0), testing::testPose(-60, -10, 15)};
+  config.jitter = {5.0, 3.0};
+  config.seed = 3;
+  SimCamera camera(config);
+  sim::SimScene scene(config);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_TRUE(camera.nextNominalPose().isApprox(scene.nextNominalPose()));
+    const GrabResult r = camera.grab(milliseconds(100));
+    const sim::SimFrame frame = scene.next();
+    ASSERT_TRUE(r.ok()) << r.message;
+    EXPECT_EQ(cv::norm(r.image, frame.image, cv::NORM_INF), 0) << "frame " << i;
+    EXPECT_EQ(r.simulated_truth->pose_index, frame.pose_index);
+    EXPECT_TRUE(r.simulated_truth->camera_T_target.isApprox(frame.camera_T_target));
+  }
+}
+
+TEST(SimCamera, RenderFailureIsAnErrorStatusWithoutTruth) {
+  SimCameraConfig config = testing::testSimConfig();
+  config.render.supersampling = 0;  // the renderer refuses it
+  SimCamera camera(config);
+  const GrabResult r = camera.grab(milliseconds(100));
+  EXPECT_EQ(r.status, GrabStatus::kError);
+  EXPECT_NE(r.message.find("sim render failed"), std::string::npos) << r.message;
+  EXPECT_FALSE(r.simulated_truth.has_value());
+  EXPECT_FALSE(camera.lastTruth().has_value());
 }
 
 TEST(SimCamera, BadConfigurationThrowsInputError) {

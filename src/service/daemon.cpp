@@ -1,0 +1,172 @@
+#include "service/daemon.hpp"
+
+#include <signal.h>
+
+#include <csignal>
+#include <cstring>
+#include <exception>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "camera/camera.hpp"
+#include "io/errors.hpp"
+#include "modbus/modbus_server.hpp"
+#include "service/cell_service.hpp"
+#include "service/daemon_config.hpp"
+#include "service/logging.hpp"
+#include "service/notify.hpp"
+
+namespace pickcell::service {
+namespace {
+
+constexpr const char* kUsage =
+    R"(usage: pickcelld --config FILE [--check]
+
+The pick-cycle service of a vision-guided picking cell: grabs an image when the PLC requests it,
+locates the work target and answers the flange setpoint over Modbus/TCP.
+
+options:
+  --config FILE   the configuration (YAML); see README.md, "Configuration"
+  --check         validate the configuration (and the files it names), print a summary, exit
+  --version       print the version and exit
+  -h, --help      this text
+
+Exit codes: 0 stopped by SIGTERM/SIGINT, 1 runtime failure (camera or port not available),
+2 usage or configuration error (the message names the file, line and key).
+Signals: SIGTERM/SIGINT finish the running cycle and stop.
+)";
+
+struct Args {
+  std::string config;
+  bool check = false;
+};
+
+// Parses the command line; nullopt with `exit_code` set when the run ends here (help, version,
+// or a usage error already reported).
+std::optional<Args> parseArgs(const std::vector<std::string>& argv, const std::string& version,
+                              int* exit_code) {
+  Args args;
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    const std::string& a = argv[i];
+    if (a == "-h" || a == "--help") {
+      std::cout << kUsage;
+      *exit_code = kDaemonExitOk;
+      return std::nullopt;
+    }
+    if (a == "--version") {
+      std::cout << "pickcelld " << version << "\n";
+      *exit_code = kDaemonExitOk;
+      return std::nullopt;
+    }
+    if (a == "--check") {
+      args.check = true;
+    } else if (a == "--config" && i + 1 < argv.size()) {
+      args.config = argv[++i];
+    } else if (a.rfind("--config=", 0) == 0) {
+      args.config = a.substr(9);
+    } else {
+      std::cerr << priorityPrefix(LogLevel::kError) << "pickcelld: unknown or incomplete option '"
+                << a << "'\n"
+                << kUsage;
+      *exit_code = kDaemonExitConfig;
+      return std::nullopt;
+    }
+  }
+  if (args.config.empty()) {
+    std::cerr << priorityPrefix(LogLevel::kError) << "pickcelld: --config FILE is required\n"
+              << kUsage;
+    *exit_code = kDaemonExitConfig;
+    return std::nullopt;
+  }
+  return args;
+}
+
+sigset_t blockStopSignals() {
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGTERM);
+  sigaddset(&stop_signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  // A PLC that drops its connection must not kill the service through a write.
+  std::signal(SIGPIPE, SIG_IGN);
+  return stop_signals;
+}
+
+int waitForStopSignal(const sigset_t& set) {
+  for (;;) {
+    int signal_number = 0;
+    if (sigwait(&set, &signal_number) == 0) return signal_number;
+  }
+}
+
+int fail(Logger& log, Notifier& notifier, const std::string& what, int exit_code) {
+  log.error(what);
+  notifier.status(exit_code == kDaemonExitConfig ? what : "failed: " + what);
+  return exit_code;
+}
+
+void logConfiguration(Logger& log, const DaemonConfig& config) {
+  log.info("configuration " + config.file.string() + ": camera " +
+           std::string(camera::driverName(config.camera.driver)) + ", " +
+           std::to_string(config.jobs.size()) + " job(s), calibration " +
+           (config.calibration_file ? config.calibration_file->string() : std::string("none")));
+}
+
+// Runs the service until SIGTERM/SIGINT. Throws what the service's start throws.
+int serve(const DaemonConfig& config, const sigset_t& stop_signals, Logger& log,
+          Notifier& notifier) {
+  CellService service(config, log, notifier);
+  service.start();
+  // Camera open and port listening: now clients can connect and the unit may count as up.
+  notifier.ready();
+  log.notice("pickcelld ready, Modbus port " + std::to_string(service.port()));
+  const int signal_number = waitForStopSignal(stop_signals);
+  log.notice(std::string("received ") + strsignal(signal_number) +
+             ", finishing the running cycle and stopping");
+  notifier.stopping();
+  service.stop();
+  log.notice("pickcelld stopped");
+  return kDaemonExitOk;
+}
+
+}  // namespace
+
+int runDaemon(const std::vector<std::string>& argv, const std::string& version) {
+  // Before any thread exists, so every thread inherits the mask and only sigwait() sees them.
+  const sigset_t stop_signals = blockStopSignals();
+  int exit_code = kDaemonExitOk;
+  const auto args = parseArgs(argv, version, &exit_code);
+  if (!args) return exit_code;
+
+  Logger log(std::cerr);
+  Notifier notifier;
+  DaemonConfig config;
+  try {
+    config = loadDaemonConfig(args->config);
+  } catch (const InputError& e) {
+    return fail(log, notifier, std::string("configuration error: ") + e.what(), kDaemonExitConfig);
+  }
+  log.setLevel(config.log_level);
+  logConfiguration(log, config);
+  if (args->check) {
+    std::cout << "configuration OK: " << config.file.string() << "\n";
+    return kDaemonExitOk;
+  }
+  try {
+    return serve(config, stop_signals, log, notifier);
+  } catch (const drivers::ModbusServerError& e) {
+    // Usually the port is still held (another instance): a restart later may succeed.
+    return fail(log, notifier, std::string("Modbus server: ") + e.what(), kDaemonExitFailure);
+  } catch (const camera::CameraError& e) {
+    return fail(log, notifier, std::string("camera not available: ") + e.what(),
+                kDaemonExitFailure);
+  } catch (const InputError& e) {
+    return fail(log, notifier, std::string("configuration error: ") + e.what(), kDaemonExitConfig);
+  } catch (const std::exception& e) {
+    return fail(log, notifier, std::string("internal error: ") + e.what(), kDaemonExitFailure);
+  }
+}
+
+}  // namespace pickcell::service
