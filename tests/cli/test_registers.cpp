@@ -6,6 +6,7 @@
 #include <string>
 
 #include "cli/commands.hpp"
+#include "support/daemon_configs.hpp"
 #include "support/temp_dir.hpp"
 
 namespace pickcell::cli {
@@ -13,20 +14,7 @@ namespace {
 
 using pickcell::testing::TempDir;
 
-// A valid configuration besides the modbus keys the tests append.
-std::string minimalConfig() {
-  return R"(camera:
-  driver: sim
-  sim:
-    camera: {width: 640, height: 480, fx: 800, fy: 800, cx: 320, cy: 240, calibrated: true}
-    target: {type: circles_asymmetric, rows: 5, cols: 4, spacing_mm: 15, diameter_mm: 8}
-    camera_T_target: {x: -50, y: -30, z: 600}
-jobs:
-  - id: 1
-    target: {type: circles_asymmetric, rows: 5, cols: 4, spacing_mm: 15, diameter_mm: 8}
-    work_T_flange: {x: 0, y: 0, z: -100}
-)";
-}
+std::string minimalConfig() { return testing::minimalDaemonConfig(); }
 
 TEST(RegistersCommand, PrintsTheMapWithTheConfiguredFormat) {
   std::ostringstream out;

@@ -13,6 +13,7 @@
 #include "service/daemon_config.hpp"
 #include "io/errors.hpp"
 #include "geometry/pose_convention.hpp"
+#include "support/daemon_configs.hpp"
 #include "support/run_pickcell.hpp"
 
 namespace pickcell::service {
@@ -23,20 +24,7 @@ using pickcell::testing::TempDir;
 
 const fs::path kConfigDir = fs::path(PICKCELL_SOURCE_DIR) / "config";
 
-// A small valid configuration; tests edit one key at a time.
-std::string minimalConfig() {
-  return R"(camera:
-  driver: sim
-  sim:
-    camera: {width: 640, height: 480, fx: 800, fy: 800, cx: 320, cy: 240, calibrated: true}
-    target: {type: circles_asymmetric, rows: 5, cols: 4, spacing_mm: 15, diameter_mm: 8}
-    camera_T_target: {x: -50, y: -30, z: 600}
-jobs:
-  - id: 1
-    target: {type: circles_asymmetric, rows: 5, cols: 4, spacing_mm: 15, diameter_mm: 8}
-    work_T_flange: {x: 0, y: 0, z: -100}
-)";
-}
+std::string minimalConfig() { return testing::minimalDaemonConfig(); }
 
 std::string calibrationText(const std::string& mount, int width) {
   const std::string camera_key = mount == "eye_to_hand" ? "base_T_camera" : "flange_T_camera";
