@@ -1,4 +1,5 @@
-// Hand-eye calibration by non-linear least squares on pixel reprojection error (the seed's 3.1).
+// Hand-eye calibration by non-linear least squares on pixel reprojection error (the research
+// report's 3.1).
 //
 // Both mounts are one chain. Eye-to-hand (camera fixed, target on the flange):
 //   camera_T_target_i = inverse(base_T_camera) * base_T_flange_i * flange_T_target

@@ -225,7 +225,7 @@ std::string verifyTable(const VerifyReport& report) {
   out += row("max |e|", report.stats.max_abs);
   out += row("RMS", report.stats.rms);
 
-  // The seed report's Table 1 layout, one row per quantity.
+  // The research report's Table 1 layout, one row per quantity.
   out += "\n  over " + std::to_string(report.stats.count) + " samples   max |error|        RMS\n";
   const auto& m = report.stats.max_abs;
   const auto& q = report.stats.rms;

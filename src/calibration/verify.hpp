@@ -1,5 +1,6 @@
-// The accuracy check (the seed's 3.4, Table 1), done the way a robot user sees it: from an image
-// of the target, predict where the flange is, and compare with where the controller says it is.
+// The accuracy check (the research report's 3.4, Table 1), done the way a robot user sees it: from
+// an image of the target, predict where the flange is, and compare with where the controller says
+// it is.
 //
 // Eye-to-hand: base_T_flange_pred = base_T_camera * camera_T_target * inverse(flange_T_target).
 // Eye-in-hand: base_T_flange_pred = base_T_target * inverse(camera_T_target) *

@@ -1,4 +1,4 @@
-// Pose of a target from one image (the seed's 3.2): camera_T_target by PnP.
+// Pose of a target from one image (the research report's 3.2): camera_T_target by PnP.
 #pragma once
 
 #include <string>

@@ -125,8 +125,8 @@ Eigen::Index depthAxis(const Result& r) {
 TEST_P(CalibratedCovariance, DepthIsTheWeakAxisOnlyWhenTheIntrinsicsAreRefined) {
   // The scenes' cameras look along one axis of their parent frame. With the intrinsics refined,
   // the camera's depth trades against the focal length and is its worst-determined coordinate
-  // (the seed report's 14.1 mm error was along depth); with calibrated intrinsics it is the best
-  // one, and the lateral position (which trades against the camera's tilt) is the weak part.
+  // (the research report's 14.1 mm error was along depth); with calibrated intrinsics it is the
+  // best one, and the lateral position (which trades against the camera's tilt) is the weak part.
   // Checked over seeds 1-8 for both mounts: the margins are 20 % and more.
   const Scene scene = makeScene({.mount = GetParam(), .samples = 40, .seed = 12});
   const Result refined =
