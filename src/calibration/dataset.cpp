@@ -100,7 +100,26 @@ bool isMillimetreConvention(geometry::PoseConvention c) {
          c == geometry::PoseConvention::kXyzMmQuatWxyz || c == geometry::PoseConvention::kMatrix;
 }
 
-// Which convention a header names, if it names exactly one (for the "set pose_format" hint).
+// The convention with the same rotation numbers in the other length unit, as a dataset.yaml hint.
+// Roll-pitch-yaw and rotation vectors have no twin, so they name the nearest conventions instead.
+std::string metreTwin(geometry::PoseConvention c) {
+  using geometry::PoseConvention;
+  if (c == PoseConvention::kXyzMmQuatWxyz) return "'pose_format: xyz_m_quat_xyzw'";
+  if (c == PoseConvention::kMatrix) return "'pose_format: matrix_m'";
+  return "a metre convention (e.g. 'pose_format: xyz_m_rotvec_rad' or 'xyz_m_thetau')";
+}
+
+std::string millimetreTwin(geometry::PoseConvention c) {
+  using geometry::PoseConvention;
+  if (c == PoseConvention::kXyzMQuatXyzw) return "'pose_format: xyz_mm_quat_wxyz'";
+  if (c == PoseConvention::kMatrixM) return "'pose_format: matrix'";
+  return "an mm convention (e.g. 'pose_format: xyz_mm_rpy_deg')";
+}
+
+// Which convention a header names (for the "set pose_format" hint). Columns are found by name in
+// any order, so conventions with the same set of names (matrix / matrix_m, xyz_mm_quat_wxyz /
+// xyz_m_quat_xyzw) cannot be told apart by the header: the first in allPoseConventions(), the mm
+// one, is taken, and the hint names the metre twin beside it (see metreTwin).
 std::optional<geometry::PoseConvention> conventionOfHeader(const std::vector<std::string>& header) {
   std::set<std::string> have(header.begin(), header.end());
   have.erase("image");
@@ -183,6 +202,10 @@ std::string headerMismatch(const std::vector<std::string>& fields, const PosesFo
     const std::string name(geometry::conventionName(*other));
     reason += "; these are the columns of pose_format " + name + ": set 'pose_format: " + name +
               "' in dataset.yaml";
+    // Only a named twin (quoted), not the generic advice for roll-pitch-yaw and rotation vectors.
+    if (const std::string twin = metreTwin(*other); twin.front() == '\'') {
+      reason += " (or " + twin + " if the translations are in metres)";
+    }
   }
   return reason;
 }
@@ -214,17 +237,20 @@ CsvHeader readHeader(const CsvLine& line, const PosesFormat& f) {
 // quaternion and rotation-matrix entries: 1 (with the conventions' tolerance).
 std::pair<double, std::string> valueLimit(geometry::PoseConvention c, const std::string& column) {
   using geometry::PoseConvention;
-  const bool metres = c == PoseConvention::kXyzMRotvecRad || c == PoseConvention::kXyzMThetau;
   const bool position = column == "x" || column == "y" || column == "z" || column == "tx" ||
                         column == "ty" || column == "tz" || column == "m03" || column == "m13" ||
                         column == "m23";
-  if (position && metres) {
+  if (position && !isMillimetreConvention(c)) {
     return {1e3, "1000 m (1 km; values in mm need an mm pose_format in dataset.yaml)"};
   }
   if (position) return {1e6, "1000000 mm (1 km)"};
   if (c == PoseConvention::kXyzMmRpyDeg) return {720, "720 deg (two turns)"};
-  if (metres) return {4 * std::numbers::pi, "12.566 rad (two turns)"};
-  if (c == PoseConvention::kXyzMmQuatWxyz) return {1.001, "1 (a unit quaternion)"};
+  if (c == PoseConvention::kXyzMRotvecRad || c == PoseConvention::kXyzMThetau) {
+    return {4 * std::numbers::pi, "12.566 rad (two turns)"};
+  }
+  if (c == PoseConvention::kXyzMmQuatWxyz || c == PoseConvention::kXyzMQuatXyzw) {
+    return {1.001, "1 (a unit quaternion)"};
+  }
   return {1.001, "1 (a rotation matrix)"};
 }
 
@@ -247,8 +273,9 @@ double readValue(const std::string& text, const std::string& column, const Poses
   return v;
 }
 
+// One sample; `values` gets the pose numbers as written, in the convention's order.
 DatasetEntry readRow(const CsvLine& line, const CsvHeader& header, const PosesFormat& f,
-                     const fs::path& image_dir) {
+                     const fs::path& image_dir, std::vector<double>& values) {
   const std::vector<std::string> fields = splitRecord(line.text, f.file, line.number);
   if (fields.size() != header.field_count) {
     throw InputError(f.file, line.number, "",
@@ -261,7 +288,7 @@ DatasetEntry readRow(const CsvLine& line, const CsvHeader& header, const PosesFo
   if (entry.image_text.empty()) {
     throw InputError(f.file, line.number, "image", "is empty, expected an image path");
   }
-  std::vector<double> values;
+  values.clear();
   for (std::size_t k = 0; k < f.columns.size(); ++k) {
     values.push_back(readValue(fields[header.value_column[k]], f.columns[k], f, line.number));
   }
@@ -295,7 +322,8 @@ void checkNotRepeated(const DatasetEntry& entry, const std::vector<DatasetEntry>
                        " has it with another pose), expected one pose per image");
 }
 
-// Unit slip: a flange is never within 10 mm of the base origin in every sample, nor beyond 10 m.
+// Length unit slip: a flange is never within 10 mm of the base origin in every sample, nor beyond
+// 10 m. The message names the pose_format the numbers look like.
 void checkUnits(const std::vector<DatasetEntry>& entries, const PosesFormat& f) {
   const std::string format_name(geometry::conventionName(f.convention));
   bool all_small = true;
@@ -308,19 +336,65 @@ void checkUnits(const std::vector<DatasetEntry>& entries, const PosesFormat& f) 
   if (isMillimetreConvention(f.convention) && all_small) {
     throw InputError(f.file, 0, "",
                      "every flange position is within 10 mm of the robot base, so the "
-                     "translations look like metres, but pose_format " +
-                         format_name +
-                         " expects mm; convert them to mm or set a metre convention (e.g. "
-                         "'pose_format: xyz_m_rotvec_rad' or 'xyz_m_thetau') in dataset.yaml");
+                     "translations look like metres given as millimetres, but pose_format " +
+                         format_name + " expects mm; convert them to mm or set " +
+                         metreTwin(f.convention) + " in dataset.yaml");
   }
   if (!isMillimetreConvention(f.convention) && all_huge) {
     throw InputError(f.file, 0, "",
                      "every flange position is more than 10 m from the robot base, so the "
-                     "translations look like mm, but pose_format " +
-                         format_name +
-                         " expects metres; convert them to metres or set an mm convention (e.g. "
-                         "'pose_format: xyz_mm_rpy_deg') in dataset.yaml");
+                     "translations look like millimetres given as metres, but pose_format " +
+                         format_name + " expects metres; convert them to metres or set " +
+                         millimetreTwin(f.convention) + " in dataset.yaml");
   }
+}
+
+// Angle unit slip, radians given as degrees (xyz_mm_rpy_deg, the one degree convention). The rule
+// is kept conservative; the file is refused only when all of these hold:
+//   1. at least 3 samples;
+//   2. every roll, pitch and yaw of every row, as written, is within +-pi (radians' range);
+//   3. some angle is beyond 2.5 in magnitude (143 deg as radians: a flange pointing down has roll
+//      near +-pi);
+//   4. read as radians, some sample's orientation is more than 1 rad from the first sample's.
+// Degree data meeting 1-4 stays within a few degrees (all angles under 3.2 deg) of the identity,
+// far too little rotation to calibrate from, so real degree data, even with small angles (a
+// verification set holding one orientation), is not refused. The error names the row and column of
+// the largest angle.
+void checkAngleUnits(const std::vector<DatasetEntry>& entries,
+                     const std::vector<std::vector<double>>& values, const PosesFormat& f) {
+  if (f.convention != geometry::PoseConvention::kXyzMmRpyDeg || entries.size() < 3) return;
+  constexpr double kRadianRange = std::numbers::pi + 1e-6;
+  std::size_t max_row = 0;
+  std::size_t max_column = 3;
+  double spread_rad = 0;
+  const auto asRadians = [&](std::size_t i) -> geometry::Matrix3 {
+    const auto& v = values[i];
+    using geometry::radToDeg;
+    return geometry::fromXyzMmRpyDeg({0, 0, 0, radToDeg(v[3]), radToDeg(v[4]), radToDeg(v[5])})
+        .linear();
+  };
+  const geometry::Matrix3 first = asRadians(0);
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    for (std::size_t k = 3; k < 6; ++k) {
+      if (std::abs(values[i][k]) > kRadianRange) return;
+      if (std::abs(values[i][k]) > std::abs(values[max_row][max_column])) {
+        max_row = i;
+        max_column = k;
+      }
+    }
+    spread_rad = std::max(spread_rad, Eigen::AngleAxisd(first.transpose() * asRadians(i)).angle());
+  }
+  const double largest = values[max_row][max_column];
+  if (std::abs(largest) <= 2.5 || spread_rad <= 1.0) return;
+  throw InputError(
+      f.file, entries[max_row].line, f.columns[max_column],
+      "is " + numberText(largest) +
+          ": every roll, pitch and yaw in the file is within +-pi and, read as radians, the "
+          "orientations span " +
+          numberText(std::round(spread_rad * 100) / 100) +
+          " rad, so the angles look like radians given as degrees, but pose_format "
+          "xyz_mm_rpy_deg expects degrees; convert them to degrees (multiply by 57.2958): no "
+          "pose_format takes roll, pitch and yaw in radians");
 }
 
 // dataset.yaml: mount, pose_format and the robot noise.
@@ -398,8 +472,9 @@ std::vector<DatasetEntry> parsePosesCsv(std::string_view text, const std::string
   const CsvHeader header = readHeader(lines.front(), f);
   std::vector<DatasetEntry> entries;
   ImageIndex images;
+  std::vector<std::vector<double>> values(lines.size() - 1);
   for (std::size_t i = 1; i < lines.size(); ++i) {
-    DatasetEntry entry = readRow(lines[i], header, f, image_dir);
+    DatasetEntry entry = readRow(lines[i], header, f, image_dir, values[i - 1]);
     checkNotRepeated(entry, entries, images, file);
     entries.push_back(std::move(entry));
   }
@@ -407,6 +482,7 @@ std::vector<DatasetEntry> parsePosesCsv(std::string_view text, const std::string
     throw InputError(file, 0, "", "has a header but no samples, expected one line per sample");
   }
   checkUnits(entries, f);
+  checkAngleUnits(entries, values, f);
   return entries;
 }
 

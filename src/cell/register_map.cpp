@@ -179,6 +179,11 @@ std::uint16_t poseConventionCode(PoseConvention convention) {
       return 3;
     case PoseConvention::kMatrix:
       return 4;
+    // Not 6 values, so validate() refuses them for the registers; the codes only stay unique.
+    case PoseConvention::kMatrixM:
+      return 5;
+    case PoseConvention::kXyzMQuatXyzw:
+      return 6;
   }
   return 0xFFFF;
 }

@@ -7,15 +7,18 @@
 namespace pickcell::geometry {
 namespace {
 
-constexpr std::array kConventions = {PoseConvention::kXyzMmRpyDeg, PoseConvention::kXyzMRotvecRad,
+constexpr std::array kConventions = {PoseConvention::kXyzMmRpyDeg,   PoseConvention::kXyzMRotvecRad,
                                      PoseConvention::kXyzMmQuatWxyz, PoseConvention::kXyzMThetau,
-                                     PoseConvention::kMatrix};
+                                     PoseConvention::kMatrix,        PoseConvention::kMatrixM,
+                                     PoseConvention::kXyzMQuatXyzw};
 
 std::size_t valueCount(PoseConvention c) {
   switch (c) {
     case PoseConvention::kXyzMmQuatWxyz:
+    case PoseConvention::kXyzMQuatXyzw:
       return 7;
     case PoseConvention::kMatrix:
+    case PoseConvention::kMatrixM:
       return 16;
     default:
       return 6;
@@ -26,6 +29,55 @@ double wrapDeg(double deg) {
   double w = std::remainder(deg, 360.0);
   if (w <= -180.0) w += 360.0;
   return w;
+}
+
+std::vector<std::string> matrixColumnNames() {
+  std::vector<std::string> names;
+  for (int r = 0; r < 4; ++r) {
+    for (int col = 0; col < 4; ++col)
+      names.push_back("m" + std::to_string(r) + std::to_string(col));
+  }
+  return names;
+}
+
+// A unit quaternion from the numbers given: normalised when its norm is within 0.001 of 1.
+Matrix3 rotationOfQuaternion(PoseConvention c, double w, double x, double y, double z) {
+  Eigen::Quaterniond q(w, x, y, z);
+  const double norm = q.norm();
+  if (std::abs(norm - 1.0) > 1e-3) {
+    std::ostringstream msg;
+    msg << conventionName(c) << ": quaternion norm is " << norm << ", expected 1 (within 0.001)";
+    throw std::invalid_argument(msg.str());
+  }
+  q.normalize();
+  return q.toRotationMatrix();
+}
+
+// The 16 numbers row-major; translation multiplied by `scale` to mm.
+Transform transformOfMatrix(std::span<const double> v, double scale) {
+  Matrix4 m;
+  for (int r = 0; r < 4; ++r) {
+    for (int col = 0; col < 4; ++col) m(r, col) = v[static_cast<std::size_t>(r * 4 + col)];
+  }
+  Transform a_T_b = transformFromMatrix(m, 1e-4);
+  a_T_b.translation() *= scale;
+  return a_T_b;
+}
+
+std::vector<double> matrixValues(const Transform& a_T_b, double scale) {
+  Matrix4 m = a_T_b.matrix();
+  m.block<3, 1>(0, 3) *= scale;
+  std::vector<double> out;
+  for (int r = 0; r < 4; ++r) {
+    for (int col = 0; col < 4; ++col) out.push_back(m(r, col));
+  }
+  return out;
+}
+
+Eigen::Quaterniond positiveW(const Matrix3& r) {
+  Eigen::Quaterniond q(r);
+  if (q.w() < 0) q.coeffs() *= -1.0;
+  return q;
 }
 
 }  // namespace
@@ -42,6 +94,10 @@ std::string_view conventionName(PoseConvention c) {
       return "xyz_m_thetau";
     case PoseConvention::kMatrix:
       return "matrix";
+    case PoseConvention::kMatrixM:
+      return "matrix_m";
+    case PoseConvention::kXyzMQuatXyzw:
+      return "xyz_m_quat_xyzw";
   }
   return "unknown";
 }
@@ -67,14 +123,11 @@ std::vector<std::string> columnNames(PoseConvention c) {
       return {"x", "y", "z", "qw", "qx", "qy", "qz"};
     case PoseConvention::kXyzMThetau:
       return {"tx", "ty", "tz", "tux", "tuy", "tuz"};
-    case PoseConvention::kMatrix: {
-      std::vector<std::string> names;
-      for (int r = 0; r < 4; ++r) {
-        for (int col = 0; col < 4; ++col)
-          names.push_back("m" + std::to_string(r) + std::to_string(col));
-      }
-      return names;
-    }
+    case PoseConvention::kXyzMQuatXyzw:
+      return {"x", "y", "z", "qx", "qy", "qz", "qw"};
+    case PoseConvention::kMatrix:
+    case PoseConvention::kMatrixM:
+      return matrixColumnNames();
   }
   return {};
 }
@@ -97,24 +150,16 @@ Transform fromValues(PoseConvention c, std::span<const double> v) {
     case PoseConvention::kXyzMThetau:
       return makeTransform(fromRotationVector(Vector3(v[3], v[4], v[5])),
                            Vector3(v[0], v[1], v[2]) * 1000.0);
-    case PoseConvention::kXyzMmQuatWxyz: {
-      Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
-      const double norm = q.norm();
-      if (std::abs(norm - 1.0) > 1e-3) {
-        std::ostringstream msg;
-        msg << "xyz_mm_quat_wxyz: quaternion norm is " << norm << ", expected 1 (within 0.001)";
-        throw std::invalid_argument(msg.str());
-      }
-      q.normalize();
-      return makeTransform(q.toRotationMatrix(), Vector3(v[0], v[1], v[2]));
-    }
-    case PoseConvention::kMatrix: {
-      Matrix4 m;
-      for (int r = 0; r < 4; ++r) {
-        for (int col = 0; col < 4; ++col) m(r, col) = v[static_cast<std::size_t>(r * 4 + col)];
-      }
-      return transformFromMatrix(m, 1e-4);
-    }
+    case PoseConvention::kXyzMmQuatWxyz:
+      return makeTransform(rotationOfQuaternion(c, v[3], v[4], v[5], v[6]),
+                           Vector3(v[0], v[1], v[2]));
+    case PoseConvention::kXyzMQuatXyzw:
+      return makeTransform(rotationOfQuaternion(c, v[6], v[3], v[4], v[5]),
+                           Vector3(v[0], v[1], v[2]) * 1000.0);
+    case PoseConvention::kMatrix:
+      return transformOfMatrix(v, 1.0);
+    case PoseConvention::kMatrixM:
+      return transformOfMatrix(v, 1000.0);
   }
   throw std::invalid_argument("unknown pose convention");
 }
@@ -132,18 +177,17 @@ std::vector<double> toValues(PoseConvention c, const Transform& a_T_b) {
       return {t.x() / 1000.0, t.y() / 1000.0, t.z() / 1000.0, r.x(), r.y(), r.z()};
     }
     case PoseConvention::kXyzMmQuatWxyz: {
-      Eigen::Quaterniond q(a_T_b.linear());
-      if (q.w() < 0) q.coeffs() *= -1.0;
+      const Eigen::Quaterniond q = positiveW(a_T_b.linear());
       return {t.x(), t.y(), t.z(), q.w(), q.x(), q.y(), q.z()};
     }
-    case PoseConvention::kMatrix: {
-      const Matrix4 m = a_T_b.matrix();
-      std::vector<double> out;
-      for (int r = 0; r < 4; ++r) {
-        for (int col = 0; col < 4; ++col) out.push_back(m(r, col));
-      }
-      return out;
+    case PoseConvention::kXyzMQuatXyzw: {
+      const Eigen::Quaterniond q = positiveW(a_T_b.linear());
+      return {t.x() / 1000.0, t.y() / 1000.0, t.z() / 1000.0, q.x(), q.y(), q.z(), q.w()};
     }
+    case PoseConvention::kMatrix:
+      return matrixValues(a_T_b, 1.0);
+    case PoseConvention::kMatrixM:
+      return matrixValues(a_T_b, 1e-3);
   }
   return {};
 }

@@ -28,7 +28,17 @@ enum class PoseConvention {
   kXyzMThetau,
   /// 16 numbers, the 4x4 homogeneous matrix row-major, translation in mm.
   kMatrix,
+  /// 16 numbers, the 4x4 homogeneous matrix row-major, translation in m: MATLAB and many research
+  /// data sets. Same columns m00..m33 as kMatrix.
+  kMatrixM,
+  /// x, y, z in m; qx, qy, qz, qw a unit quaternion, w last: ROS tf / geometry_msgs order. Same
+  /// column names as kXyzMmQuatWxyz in another order.
+  kXyzMQuatXyzw,
 };
+// The two metre conventions above share their CSV column names with an mm convention (matrix_m
+// with matrix, xyz_m_quat_xyzw with xyz_mm_quat_wxyz). CSV columns are found by name in any order,
+// so a header cannot tell such a pair apart: a header is taken for the mm convention (listed
+// first in allPoseConventions()) and the metre one is chosen with pose_format in dataset.yaml.
 
 /// The name used in files and on the command line, e.g. "xyz_mm_rpy_deg".
 std::string_view conventionName(PoseConvention convention);

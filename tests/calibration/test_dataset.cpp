@@ -298,7 +298,92 @@ TEST(PosesCsv, MetresWhereMillimetresAreExpectedIsAnError) {
                                 "poses.csv", mm, "d"));
   // And the reverse slip in a metre convention.
   expectCsvError("image,x,y,z,rx,ry,rz\na.png,700,-30,410,3,0,0\n", PoseConvention::kXyzMRotvecRad,
-                 0, "", "look like mm");
+                 0, "", "look like millimetres given as metres");
+}
+
+std::string matrixHeader() {
+  std::string header = "image";
+  for (const auto& name : geometry::columnNames(PoseConvention::kMatrix)) header += "," + name;
+  return header + "\n";
+}
+
+TEST(PosesCsv, MetreMatrixAndRosQuaternionAreRead) {
+  const auto m = parsePosesCsv(matrixHeader() + "a,0,-1,0,0.1,1,0,0,0,0,0,1,0.25,0,0,0,1\n",
+                               "poses.csv", PoseConvention::kMatrixM, "d");
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_NEAR((m[0].base_T_flange.translation() - geometry::Vector3(100, 0, 250)).norm(), 0, 1e-9);
+  // ROS order, columns in any order (they are found by name).
+  const auto q = parsePosesCsv("image,qw,x,y,z,qx,qy,qz\na,0.7071068,0.5,0,0.3,0,0,0.7071068\n",
+                               "poses.csv", PoseConvention::kXyzMQuatXyzw, "d");
+  ASSERT_EQ(q.size(), 1u);
+  EXPECT_NEAR((q[0].base_T_flange.translation() - geometry::Vector3(500, 0, 300)).norm(), 0, 1e-9);
+  const geometry::Vector3 x = q[0].base_T_flange.linear() * geometry::Vector3::UnitX();
+  EXPECT_NEAR((x - geometry::Vector3::UnitY()).norm(), 0, 1e-6);
+  expectCsvError("image,x,y,z,qx,qy,qz,qw\na,0.5,0,0.3,0,0,0.5,0.5\n",
+                 PoseConvention::kXyzMQuatXyzw, 2, "", "xyz_m_quat_xyzw: quaternion norm");
+}
+
+// A header cannot tell a metre convention from its mm twin with the same column names: the hint
+// names the mm one and its metre twin, and pose_format chooses.
+TEST(PosesCsv, SharedHeadersNameBothTwins) {
+  const auto rpy = PoseConvention::kXyzMmRpyDeg;
+  expectCsvError("image,x,y,z,qx,qy,qz,qw\na,0.5,0,0.3,0,0,0,1\n", rpy, 1, "",
+                 "set 'pose_format: xyz_mm_quat_wxyz' in dataset.yaml (or 'pose_format: "
+                 "xyz_m_quat_xyzw' if the translations are in metres)");
+  expectCsvError(matrixHeader() + "a,1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1\n", rpy, 1, "",
+                 "set 'pose_format: matrix' in dataset.yaml (or 'pose_format: matrix_m' if");
+  expectCsvError("image,x,y,z,rx,ry,rz\na,0.5,0,0.3,0,0,0\n", rpy, 1, "",
+                 "set 'pose_format: xyz_m_rotvec_rad' in dataset.yaml");
+}
+
+TEST(PosesCsv, LengthUnitSlipNamesTheLikelyPoseFormat) {
+  const std::string quat = "image,x,y,z,qw,qx,qy,qz\n";
+  expectCsvError(quat + "a,0.5,0,0.3,1,0,0,0\nb,0.6,0,0.3,1,0,0,0\n",
+                 PoseConvention::kXyzMmQuatWxyz, 0, "",
+                 "look like metres given as millimetres, but pose_format xyz_mm_quat_wxyz expects "
+                 "mm; convert them to mm or set 'pose_format: xyz_m_quat_xyzw'");
+  expectCsvError(quat + "a,500,0,300,1,0,0,0\nb,600,0,300,1,0,0,0\n", PoseConvention::kXyzMQuatXyzw,
+                 0, "",
+                 "look like millimetres given as metres, but pose_format xyz_m_quat_xyzw expects "
+                 "metres; convert them to metres or set 'pose_format: xyz_mm_quat_wxyz'");
+  expectCsvError(matrixHeader() + "a,1,0,0,0.5,0,1,0,0,0,0,1,0.3,0,0,0,1\n",
+                 PoseConvention::kMatrix, 0, "", "set 'pose_format: matrix_m'");
+  expectCsvError(matrixHeader() + "a,1,0,0,500,0,1,0,0,0,0,1,300,0,0,0,1\n",
+                 PoseConvention::kMatrixM, 0, "", "set 'pose_format: matrix' in dataset.yaml");
+  EXPECT_NO_THROW(parsePosesCsv(matrixHeader() + "a,1,0,0,0.5,0,1,0,0,0,0,1,0.3,0,0,0,1\n",
+                                "poses.csv", PoseConvention::kMatrixM, "d"));
+}
+
+// Radians in xyz_mm_rpy_deg: refused only when every angle is within +-pi, one is beyond 2.5 and,
+// read as radians, the orientations span more than 1 rad (see checkAngleUnits).
+TEST(PosesCsv, RadiansGivenAsDegreesIsAnErrorAtTheLargestAngle) {
+  const auto deg = PoseConvention::kXyzMmRpyDeg;
+  const std::string radians = kHeader +
+                              "a.png,500,0,300,3.14159,0,0\n"
+                              "b.png,520,10,300,2.8,0.3,0.5\n"
+                              "c.png,480,-20,310,-2.9,-0.2,1.2\n";
+  expectCsvError(radians, deg, 2, "roll",
+                 "is 3.14159: every roll, pitch and yaw in the file is within +-pi and, read as "
+                 "radians, the orientations span");
+  expectCsvError(radians, deg, 2, "roll", "look like radians given as degrees");
+  // Two samples are not enough to judge.
+  EXPECT_NO_THROW(parsePosesCsv(kHeader + "a.png,500,0,300,3.14159,0,0\nb.png,520,10,300,2.8,0.3,"
+                                          "0.5\n",
+                                "poses.csv", deg, "d"));
+  // Real degrees with small angles: a set holding one orientation with jitter.
+  EXPECT_NO_THROW(parsePosesCsv(kHeader + "a.png,500,0,300,0.5,-1.2,2.0\n"
+                                          "b.png,520,10,300,-0.8,0.3,-1.5\n"
+                                          "c.png,480,-20,310,1.1,0.9,0.2\n"
+                                          "d.png,470,-25,320,0,-0.4,1.9\n",
+                                "poses.csv", deg, "d"));
+  // Near +-3 deg about one orientation: as radians these all point the flange down, within
+  // 1 rad of each other, so nothing says radians.
+  EXPECT_NO_THROW(parsePosesCsv(kHeader + "a.png,500,0,300,3.0,0,0\n"
+                                          "b.png,520,10,300,3.1,0.1,0\n"
+                                          "c.png,480,-20,310,-3.1,0,0.2\n",
+                                "poses.csv", deg, "d"));
+  // One angle beyond pi (real degrees) clears the file.
+  EXPECT_NO_THROW(parsePosesCsv(radians + "d.png,500,0,300,179.5,0,0\n", "poses.csv", deg, "d"));
 }
 
 const std::string kTarget =

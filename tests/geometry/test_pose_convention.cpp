@@ -87,6 +87,68 @@ TEST(PoseConvention, AbbQuaternionIsWFirst) {
   EXPECT_THROW(fromValues(PoseConvention::kXyzMmQuatWxyz, bad), std::invalid_argument);
 }
 
+TEST(PoseConvention, MetreConventionsRoundTripWithin1e9) {
+  std::mt19937_64 rng(11);
+  for (PoseConvention c : {PoseConvention::kMatrixM, PoseConvention::kXyzMQuatXyzw}) {
+    for (int i = 0; i < 200; ++i) {
+      const Transform a_T_b = randomTransform(rng);
+      const std::vector<double> values = toValues(c, a_T_b);
+      ASSERT_EQ(values.size(), columnNames(c).size()) << conventionName(c);
+      expectNear(fromValues(c, values), a_T_b, 1e-9);
+      const std::vector<double> again = toValues(c, fromValues(c, values));
+      for (std::size_t k = 0; k < values.size(); ++k) EXPECT_NEAR(again[k], values[k], 1e-9);
+    }
+  }
+}
+
+TEST(PoseConvention, MatrixInMetresScalesOnlyTheTranslation) {
+  // 90 deg about z, 0.1 m along x, 0.25 m along z.
+  const double values[] = {0, -1, 0, 0.1, 1, 0, 0, 0, 0, 0, 1, 0.25, 0, 0, 0, 1};
+  const Transform t = fromValues(PoseConvention::kMatrixM, values);
+  EXPECT_NEAR((t.translation() - Vector3(100, 0, 250)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((t.linear() * Vector3::UnitX() - Vector3::UnitY()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(toValues(PoseConvention::kMatrix, t)[3], 100.0, 1e-12);
+  EXPECT_NEAR(toValues(PoseConvention::kMatrixM, t)[3], 0.1, 1e-15);
+  EXPECT_EQ(columnNames(PoseConvention::kMatrixM), columnNames(PoseConvention::kMatrix));
+  double scaled[16] = {2, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  EXPECT_THROW(fromValues(PoseConvention::kMatrixM, scaled), std::invalid_argument);
+}
+
+TEST(PoseConvention, RosQuaternionIsWLastAndMetres) {
+  // qz = qw = sin(45 deg): 90 deg about z; 0.1 m along x is 100 mm.
+  const double s = std::sqrt(0.5);
+  const double values[] = {0.1, 0.2, -0.3, 0, 0, s, s};
+  const Transform t = fromValues(PoseConvention::kXyzMQuatXyzw, values);
+  EXPECT_NEAR((t.translation() - Vector3(100, 200, -300)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((t.linear() * Vector3::UnitX() - Vector3::UnitY()).norm(), 0.0, 1e-12);
+  const std::vector<double> back = toValues(PoseConvention::kXyzMQuatXyzw, t);
+  const std::vector<double> expected = {0.1, 0.2, -0.3, 0, 0, s, s};
+  for (std::size_t k = 0; k < expected.size(); ++k) EXPECT_NEAR(back[k], expected[k], 1e-12);
+  // The same rotation in ABB's order puts w first.
+  const std::vector<double> abb = toValues(PoseConvention::kXyzMmQuatWxyz, t);
+  EXPECT_NEAR(abb[0], 100.0, 1e-12);
+  EXPECT_NEAR(abb[3], s, 1e-12);
+  EXPECT_NEAR(abb[6], s, 1e-12);
+  const std::vector<std::string> names = {"x", "y", "z", "qx", "qy", "qz", "qw"};
+  EXPECT_EQ(columnNames(PoseConvention::kXyzMQuatXyzw), names);
+}
+
+TEST(PoseConvention, RosQuaternionNearUnitIsNormalisedFarIsRefused) {
+  const double near_unit[] = {0, 0, 0, 0, 0, 0.7075, 0.7075};  // norm 1.0006
+  const Transform t = fromValues(PoseConvention::kXyzMQuatXyzw, near_unit);
+  EXPECT_NEAR((t.linear().transpose() * t.linear() - Matrix3::Identity()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((t.linear() * Vector3::UnitX() - Vector3::UnitY()).norm(), 0.0, 1e-12);
+  const double far[] = {0, 0, 0, 0, 0, 0.5, 0.5};
+  try {
+    fromValues(PoseConvention::kXyzMQuatXyzw, far);
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("xyz_m_quat_xyzw: quaternion norm is 0.707"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(PoseConvention, WrongCountAndNonRigidMatrixAreRejected) {
   const double five[] = {1, 2, 3, 4, 5};
   EXPECT_THROW(fromValues(PoseConvention::kXyzMmRpyDeg, five), std::invalid_argument);
