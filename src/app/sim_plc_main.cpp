@@ -362,12 +362,7 @@ Cycle runCycle(const Session& s, int k, std::uint16_t request_id) {
   if (s.truth.empty()) return Cycle::kGood;
   const std::optional<geometry::Transform> base_T_flange = setpointPose(values, s.format);
   if (!base_T_flange) return Cycle::kFailed;
-  const bool good = matchesTruth(*base_T_flange, s.truth, s.format, s.opt);
-  // --interval-ms pauses only after a cycle compared with the truth (as it always has).
-  if (s.opt.interval_ms > 0) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(s.opt.interval_ms));
-  }
-  return good ? Cycle::kGood : Cycle::kFailed;
+  return matchesTruth(*base_T_flange, s.truth, s.format, s.opt) ? Cycle::kGood : Cycle::kFailed;
 }
 
 // Runs --cycles requests; the number that failed, or nullopt when the service stopped answering.
@@ -384,6 +379,10 @@ std::optional<int> runCycles(const Session& s) {
     const Cycle cycle = runCycle(s, k, request_id);
     if (cycle == Cycle::kLinkLost) return std::nullopt;
     if (cycle == Cycle::kFailed) ++failures;
+    // Between requests, whatever the cycle's outcome (usage: "pause between requests").
+    if (s.opt.interval_ms > 0 && k < s.opt.cycles) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(s.opt.interval_ms));
+    }
   }
   return failures;
 }

@@ -10,7 +10,6 @@
 #include "calibration/covariance.hpp"
 #include "calibration/handeye.hpp"
 #include "geometry/transform.hpp"
-#include "io/atomic_file.hpp"
 #include "vision/camera_model.hpp"
 
 namespace pickcell::calibration {

@@ -34,19 +34,13 @@ Document sampleValue(const SampleRecord& s) {
 }
 
 Document verifiedSampleValue(const VerifiedSample& s) {
-  const PoseError& e = s.error;
-  return {{"image", s.image},
-          {"x", e.x_mm},
-          {"y", e.y_mm},
-          {"z", e.z_mm},
-          {"roll", e.roll_deg},
-          {"pitch", e.pitch_deg},
-          {"yaw", e.yaw_deg},
-          {"position_mm", e.position_mm},
-          {"rotation_deg", e.rotation_deg},
-          {"pnp_rms_px", s.pnp_rms_px},
-          {"recorded", xyzRpyValue(s.recorded)},
-          {"predicted", xyzRpyValue(s.predicted)}};
+  Document v = {{"image", s.image}};
+  const Document error = poseErrorValue(s.error);  // a named object: items() only views it
+  for (const auto& [key, value] : error.items()) v[key] = value;
+  v["pnp_rms_px"] = s.pnp_rms_px;
+  v["recorded"] = xyzRpyValue(s.recorded);
+  v["predicted"] = xyzRpyValue(s.predicted);
+  return v;
 }
 
 std::string fixed(double v, int decimals) {

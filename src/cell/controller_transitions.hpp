@@ -84,6 +84,10 @@ enum class ControllerAction : std::uint8_t {
 };
 
 /// A small set of actions (a bitset over ControllerAction).
+// ActionSet keeps one bit per action; kNotifyWatchdog is the last enumerator.
+static_assert(static_cast<unsigned>(ControllerAction::kNotifyWatchdog) < 32,
+              "ActionSet holds 32 bits");
+
 class ActionSet {
  public:
   constexpr ActionSet() = default;

@@ -142,7 +142,6 @@ std::string frameProblem(const Frame& frame) {
 PickCycle::PickCycle(PickCycleConfig config, FrameSource& frames)
     : config_(std::move(config)), frames_(frames) {
   validateConfig(config_, frames_);
-  config_.workspace.tool_down.normalize();
   object_points_.reserve(config_.jobs.size());
   for (const Job& job : config_.jobs) object_points_.push_back(vision::objectPoints(job.target));
 }

@@ -41,7 +41,11 @@ std::optional<WorkspaceProblem> workspaceProblem(const Workspace& workspace) {
     return WorkspaceProblem{
         "max_tilt_deg", "is " + numberText(workspace.max_tilt_deg) + ", expected 0 < deg <= 180"};
   }
-  if (!workspace.tool_down.allFinite() || !(workspace.tool_down.norm() >= 1e-9)) {
+  if (!workspace.tool_down.allFinite()) {
+    return WorkspaceProblem{"tool_down",
+                            "has a value that is not finite, expected 3 finite numbers"};
+  }
+  if (!(workspace.tool_down.norm() >= 1e-9)) {
     return WorkspaceProblem{"tool_down", "is the zero vector, expected a direction"};
   }
   return std::nullopt;

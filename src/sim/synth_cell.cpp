@@ -16,6 +16,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "geometry/pose_convention.hpp"
+#include "io/atomic_file.hpp"
 
 namespace pickcell::sim {
 namespace fs = std::filesystem;
@@ -48,12 +49,6 @@ enum Stream : std::uint64_t {
   kCalibrationImages = 5,
   kValidationImages = 6,
 };
-
-Matrix3 expRotation(const Vector3& rotation_vector_rad) {
-  const double angle = rotation_vector_rad.norm();
-  if (angle < 1e-300) return Matrix3::Identity();
-  return Eigen::AngleAxisd(angle, rotation_vector_rad / angle).toRotationMatrix();
-}
 
 Vector3 randomUnitVector(std::mt19937_64& rng) {
   std::normal_distribution<double> normal(0.0, 1.0);
@@ -266,26 +261,6 @@ std::string mountName(geometry::Mount mount) {
   return mount == geometry::Mount::kEyeInHand ? "eye_in_hand" : "eye_to_hand";
 }
 
-void writeAtomically(const fs::path& path, const void* data, std::size_t size) {
-  const fs::path temporary = path.string() + ".tmp";
-  {
-    std::ofstream file(temporary, std::ios::binary | std::ios::trunc);
-    file.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
-    file.close();
-    if (!file) throw std::runtime_error("pickcell-synth: cannot write " + temporary.string());
-  }
-  std::error_code error;
-  fs::rename(temporary, path, error);
-  if (error) {
-    throw std::runtime_error("pickcell-synth: cannot rename " + temporary.string() + " to " +
-                             path.string() + ": " + error.message());
-  }
-}
-
-void writeText(const fs::path& path, const std::string& text) {
-  writeAtomically(path, text.data(), text.size());
-}
-
 void makeDirectories(const fs::path& path) {
   std::error_code error;
   fs::create_directories(path, error);
@@ -409,8 +384,9 @@ SyntheticCell generateCell(const SceneConfig& config) {
     Vector3 dr;
     for (int k = 0; k < 3; ++k) dt[k] = config.robot_noise_mm * noise_mm(noise_rng);
     for (int k = 0; k < 3; ++k) dr[k] = degToRad(config.robot_noise_deg) * noise_mm(noise_rng);
-    s.base_T_flange_recorded = makeTransform(s.base_T_flange_true.linear() * expRotation(dr),
-                                             s.base_T_flange_true.translation() + dt);
+    s.base_T_flange_recorded =
+        makeTransform(s.base_T_flange_true.linear() * geometry::fromRotationVector(dr),
+                      s.base_T_flange_true.translation() + dt);
   }
 
   std::mt19937_64 outlier_rng(streamSeed(config.seed, kOutliers));
@@ -430,9 +406,10 @@ SyntheticCell generateCell(const SceneConfig& config) {
     s.outlier = true;
     const Vector3 direction = randomUnitVector(outlier_rng);
     const Vector3 axis = randomUnitVector(outlier_rng);
-    s.base_T_flange_recorded = makeTransform(
-        s.base_T_flange_recorded.linear() * expRotation(axis * degToRad(config.outlier_deg)),
-        s.base_T_flange_recorded.translation() + config.outlier_mm * direction);
+    s.base_T_flange_recorded =
+        makeTransform(s.base_T_flange_recorded.linear() *
+                          geometry::fromRotationVector(axis * degToRad(config.outlier_deg)),
+                      s.base_T_flange_recorded.translation() + config.outlier_mm * direction);
   }
   return cell;
 }
@@ -509,16 +486,16 @@ void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOpt
        {std::pair{"calibration", &cell.calibration}, {"validation", &cell.validation}}) {
     const fs::path dir = out / name;
     makeDirectories(dir / "images");
-    writeText(dir / "target.yaml", target.str());
-    writeText(dir / "camera.yaml", cameraYaml(c.nominal_camera, ""));
-    writeText(dir / "dataset.yaml", dataset);
-    writeText(dir / "truth.yaml", truth);
-    writeText(dir / "poses.csv", posesCsv(*samples, true));
+    io::writeFileAtomically(dir / "target.yaml", target.str());
+    io::writeFileAtomically(dir / "camera.yaml", cameraYaml(c.nominal_camera, ""));
+    io::writeFileAtomically(dir / "dataset.yaml", dataset);
+    io::writeFileAtomically(dir / "truth.yaml", truth);
+    io::writeFileAtomically(dir / "poses.csv", posesCsv(*samples, true));
     // The exact poses beside the recorded ones, for checking the robot noise offline.
-    writeText(dir / "true_poses.csv", posesCsv(*samples, false));
+    io::writeFileAtomically(dir / "true_poses.csv", posesCsv(*samples, false));
     for (const auto& s : *samples) jobs.push_back({&s, dir / s.image});
   }
-  writeText(out / "truth.yaml", truth);
+  io::writeFileAtomically(out / "truth.yaml", truth);
 
   const CellRenderer renderer(cell);
   const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
@@ -537,7 +514,8 @@ void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOpt
         if (!cv::imencode(".png", image, png)) {
           throw std::runtime_error("pickcell-synth: cannot encode " + jobs[i].path.string());
         }
-        writeAtomically(jobs[i].path, png.data(), png.size());
+        io::writeFileAtomically(
+            jobs[i].path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
       } catch (...) {
         const std::lock_guard<std::mutex> lock(failure_mutex);
         if (!failure) failure = std::current_exception();

@@ -60,7 +60,6 @@ struct Candidate {
   double x_axis_angle_deg = 0;   // image angle of the board's x axis at the board centre
   double determinant = 0;        // handedness: > 0 for a board seen from its front
   LayoutFit fit;                 // the local layout check (detector_layout.cpp)
-  Eigen::Matrix3d homography = Eigen::Matrix3d::Identity();  // board (mm) -> image, all points
   Eigen::Matrix3d corner_homography = Eigen::Matrix3d::Identity();  // near object point 0
 };
 
@@ -91,7 +90,6 @@ Candidate evaluate(const std::vector<Vector2d>& ordered, const std::vector<Eigen
   for (int r = 0; r < 3; ++r) {
     for (int k = 0; k < 3; ++k) h(r, k) = h_mat.at<double>(r, k);
   }
-  c.homography = h;
   c.corner_homography = cornerHomography(ordered, obj, rows, cols, h);
   const Eigen::Vector3d q = h * Eigen::Vector3d(centre.x(), centre.y(), 1.0);
   const Vector2d uv = q.hnormalized();

@@ -147,8 +147,13 @@ INSTANTIATE_TEST_SUITE_P(Mounts, CalibratedCovariance,
                          ::testing::Values(Mount::kEyeToHand, Mount::kEyeInHand));
 
 TEST(Covariance, UnavailableAfterAFailedCalibration) {
-  const Result r;  // as after a failed calibration
+  Scene scene = makeScene({.mount = Mount::kEyeToHand, .samples = 40, .seed = 12});
+  scene.samples.resize(2);  // too few to solve
+  const Result r =
+      calibrate(scene.object_points, scene.samples, sceneOptions(scene, IntrinsicsMode::kRefine));
+  ASSERT_NE(r.status, Status::kSuccess);
   EXPECT_FALSE(r.camera_covariance.available);
+  EXPECT_FALSE(r.target_covariance.available);
   EXPECT_EQ(formatCovariance(r.camera_covariance), "");
 }
 

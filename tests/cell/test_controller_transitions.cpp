@@ -233,7 +233,6 @@ TEST(ControllerTransitions, PublishedStateOfEveryState) {
 TEST(ControllerTransitions, ActionSetsAndNames) {
   const auto actions = allValues<A>();
   EXPECT_EQ(actions.size(), 14u);
-  EXPECT_LE(actions.size(), 32u) << "ActionSet holds 32 bits";
   std::set<std::string_view> names;
   for (const A action : actions) {
     EXPECT_TRUE(names.insert(toString(action)).second) << toString(action);

@@ -29,9 +29,6 @@ inline std::string readFile(const std::filesystem::path& p) {
   return s.str();
 }
 
-/// A fresh directory under the temp dir, removed at scope exit.
-using pickcell::testing::TempDir;
-
 /// Runs PICKCELL_BINARY with `args`; stdout and stderr go through files (no pipe deadlock).
 inline RunResult runPickcell(const std::vector<std::string>& args) {
   static int counter = 0;
