@@ -3,7 +3,11 @@
 # config/real-cell.example.yaml is the commented example for a real cell.
 #
 #   build/bin/pickcelld --config config/pickcelld.yaml
+#   build/bin/pickcell-sim-plc --config config/pickcelld.yaml --commission
 #   build/bin/pickcell-sim-plc --config config/pickcelld.yaml --port 1502 --cycles 10
+#
+# The simulated robot carries a calibration board on its flange (camera.sim.flange_target), so
+# the whole commissioning (capture, solve, accept, check, teach) runs from the simulated PLC.
 
 camera:
   driver: sim
@@ -31,9 +35,38 @@ camera:
     blur_sigma_px: 0.6
     noise_sigma: 2.0
     seed: 1
+    # The board on the simulated robot's flange, shown for capture_sample and check_pose at the
+    # flange pose the PLC writes in robot_*. The robot's recorded poses are off by robot_noise
+    # (1 sigma per axis), as a real controller's are.
+    flange_target:
+      target_file: flange-board.yaml
+      flange_T_target: {x: -50, y: -75, z: 20, roll: 180, pitch: 0, yaw: 0}
+      robot_noise: {mm: 0.05, deg: 0.01}
 
-# Written by `pickcell calibrate`; relative to this file's directory.
+# Written by `pickcell calibrate`; relative to this file's directory. A calibration accepted
+# through commissioning (state_directory/calibration.yaml) takes precedence over it.
 calibration: sim-calibration.yaml
+
+# Where commissioning keeps its files (capture sets, accepted calibrations, taught grasps). On a
+# cell leave it out: the default /var/lib/pickcell is the systemd unit's StateDirectory.
+state_directory: /tmp/pickcell-sim-state
+
+# Calibrating from the robot program (README, "Commissioning a cell").
+commissioning:
+  target_file: flange-board.yaml
+  # The lens as the datasheet gives it; calibrated: false lets the solve refine it.
+  camera: {width: 1920, height: 1200, fx: 2400, fy: 2400, cx: 960, cy: 600, calibrated: false}
+  min_samples: 15
+  drift_warning_mm: 0.5
+  drift_warning_deg: 0.1
+  # The poses suggested in next_pose_*: from a rough camera pose, the board guess and the reach.
+  plan:
+    base_T_camera: {x: 500, y: 0, z: 720, roll: 180, pitch: 0, yaw: 90}
+    flange_T_target: {x: -50, y: -75, z: 20, roll: 180, pitch: 0, yaw: 0}
+    reach: {min: [250, -300, 50], max: [750, 300, 400]}
+    count: 60
+    # Free border around the board in a planned view: generous, the camera pose is rough.
+    margin_px: 150
 
 modbus:
   bind: 127.0.0.1

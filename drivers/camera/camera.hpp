@@ -28,11 +28,19 @@ enum class GrabStatus {
 /// "ok", "timeout", "disconnected", "error".
 std::string_view grabStatusName(GrabStatus status);
 
-/// What a simulated frame really shows, so results can be compared with the scene.
+/// What a simulated frame really shows, so results can be compared with the scene. Two kinds of
+/// frame: of the work piece (Camera::setFlangePose(nullopt)) and of the board on the flange.
 struct SimulatedTruth {
-  std::size_t pose_index = 0;  ///< which nominal pose (the `sim` section's camera_T_targets index)
-  /// The target in the camera, jitter included (mm).
+  /// Work frame: which nominal pose (the `sim` section's camera_T_targets index). Flange frame:
+  /// the flange frame's number, 0 for the first; the two kinds are counted separately, so the
+  /// work poses keep their order whatever flange frames come between.
+  std::size_t pose_index = 0;
+  /// The target in the camera (mm): the work piece with jitter, or the flange board where the
+  /// robot really put it.
   geometry::Transform camera_T_target = geometry::Transform::Identity();
+  /// Flange frames only: where the flange really was (mm, base frame), i.e. the pose given to
+  /// setFlangePose times the simulated robot's error; nullopt for work frames.
+  std::optional<geometry::Transform> base_T_flange;
 };
 
 struct GrabResult {
@@ -91,6 +99,12 @@ class Camera {
   virtual GrabResult grab(std::chrono::milliseconds timeout) = 0;
 
   virtual CameraInfo info() const = 0;
+
+  /// Where the robot says its flange is while the next frames are taken, for the frames whose
+  /// purpose is the board on the flange (commissioning: capture_sample, check_pose); nullopt for
+  /// frames of the work piece (picks, teach_grasp). Only a simulated robot cell uses it: every
+  /// real driver ignores it (default no-op). Millimetres, base frame.
+  virtual void setFlangePose(const std::optional<geometry::Transform>& /*base_T_flange*/) {}
 };
 
 }  // namespace pickcell::camera

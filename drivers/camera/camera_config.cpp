@@ -2,14 +2,14 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "io/errors.hpp"
 #include "file_camera.hpp"
 #include "geometry/pose_convention.hpp"
 #include "gige_camera.hpp"
+#include "io/errors.hpp"
+#include "io/yaml_read.hpp"
 #include "reconnecting_camera.hpp"
 #include "sim_camera.hpp"
 #include "v4l2_camera.hpp"
-#include "io/yaml_read.hpp"
 
 namespace pickcell::camera {
 namespace {
@@ -46,24 +46,26 @@ FileCameraConfig parseFile(const MapReader& map, const std::filesystem::path& ba
   return c;
 }
 
-SimCameraConfig parseSim(const MapReader& map, const std::filesystem::path& base) {
-  map.allowOnly({"camera", "camera_file", "target", "target_file", "camera_T_target",
-                 "camera_T_targets", "base_T_camera", "base_T_target", "base_T_targets", "jitter",
-                 "blur_sigma_px", "noise_sigma", "seed"});
-  SimCameraConfig c;
+vision::CameraIntrinsics parseSimLens(const MapReader& map, const std::filesystem::path& base) {
   if (map.has("camera") == map.has("camera_file")) {
     map.fail("camera", "give exactly one of 'camera' (camera.yaml keys) or 'camera_file'");
   }
-  c.intrinsics = map.has("camera")
-                     ? vision::parseCamera(map.get("camera"), map.file(), map.path("camera"))
-                     : vision::loadCameraFile(resolve(base, map.text("camera_file")));
+  return map.has("camera") ? vision::parseCamera(map.get("camera"), map.file(), map.path("camera"))
+                           : vision::loadCameraFile(resolve(base, map.text("camera_file")));
+}
+
+// `target` (inline target.yaml keys) or `target_file`, exactly one.
+vision::TargetSpec parseTargetKeys(const MapReader& map, const std::filesystem::path& base) {
   if (map.has("target") == map.has("target_file")) {
     map.fail("target", "give exactly one of 'target' (target.yaml keys) or 'target_file'");
   }
-  c.target = map.has("target")
-                 ? vision::parseTarget(map.get("target"), map.file(), map.path("target"))
-                 : vision::loadTargetFile(resolve(base, map.text("target_file")).string());
+  return map.has("target")
+             ? vision::parseTarget(map.get("target"), map.file(), map.path("target"))
+             : vision::loadTargetFile(resolve(base, map.text("target_file")).string());
+}
 
+// The work poses, in the camera; also base_T_camera, which the flange target needs too.
+void parseSimPoses(const MapReader& map, SimCameraConfig* c) {
   const int camera_forms = int(map.has("camera_T_target")) + int(map.has("camera_T_targets"));
   const int base_forms = int(map.has("base_T_target")) + int(map.has("base_T_targets"));
   if (camera_forms + base_forms != 1) {
@@ -74,35 +76,85 @@ SimCameraConfig parseSim(const MapReader& map, const std::filesystem::path& base
   if (base_forms > 0 && !map.has("base_T_camera")) {
     map.fail("base_T_camera", "is required with base_T_target(s)");
   }
-  if (base_forms == 0 && map.has("base_T_camera")) {
-    map.fail("base_T_camera", "is only used with base_T_target(s)");
+  if (map.has("flange_target") && !map.has("base_T_camera")) {
+    map.fail("base_T_camera", "is required with flange_target (the board is in the base frame)");
   }
-  if (map.has("camera_T_target")) c.camera_T_targets = {parsePose(map, "camera_T_target")};
-  if (map.has("camera_T_targets")) c.camera_T_targets = parsePoseList(map, "camera_T_targets");
+  if (base_forms == 0 && !map.has("flange_target") && map.has("base_T_camera")) {
+    map.fail("base_T_camera", "is only used with base_T_target(s) or flange_target");
+  }
+  if (map.has("base_T_camera")) c->base_T_camera = parsePose(map, "base_T_camera");
+  if (map.has("camera_T_target")) c->camera_T_targets = {parsePose(map, "camera_T_target")};
+  if (map.has("camera_T_targets")) c->camera_T_targets = parsePoseList(map, "camera_T_targets");
   if (base_forms > 0) {
-    const geometry::Transform camera_T_base = parsePose(map, "base_T_camera").inverse();
+    const geometry::Transform camera_T_base = c->base_T_camera->inverse();
     const std::vector<geometry::Transform> base_T_targets =
         map.has("base_T_target") ? std::vector{parsePose(map, "base_T_target")}
                                  : parsePoseList(map, "base_T_targets");
     for (const auto& base_T_target : base_T_targets) {
-      c.camera_T_targets.push_back(camera_T_base * base_T_target);
+      c->camera_T_targets.push_back(camera_T_base * base_T_target);
     }
   }
+}
+
+// An optional number >= 0 (0 when absent).
+double nonNegative(const MapReader& map, std::string_view key) {
+  const double value = map.optionalNumber(key).value_or(0);
+  if (value < 0) map.fail(key, "expected >= 0");
+  return value;
+}
+
+std::optional<std::uint64_t> parseSeed(const MapReader& map) {
+  const std::optional<int> seed = map.optionalInteger("seed");
+  if (seed && *seed < 0) map.fail("seed", "expected >= 0");
+  if (!seed) return std::nullopt;
+  return static_cast<std::uint64_t>(*seed);
+}
+
+sim::SimFlangeTarget parseFlangeTarget(const MapReader& map, const std::filesystem::path& base) {
+  map.allowOnly(
+      {"target", "target_file", "flange_T_target", "robot_noise", "gross_outliers", "seed"});
+  sim::SimFlangeTarget flange;
+  flange.target = parseTargetKeys(map, base);
+  flange.flange_T_target = parsePose(map, "flange_T_target");
+  if (map.has("robot_noise")) {
+    const MapReader noise = map.map("robot_noise");
+    noise.allowOnly({"mm", "deg"});
+    flange.robot_noise = {nonNegative(noise, "mm"), nonNegative(noise, "deg")};
+  }
+  if (map.has("gross_outliers")) {
+    const MapReader outliers = map.map("gross_outliers");
+    outliers.allowOnly({"every", "mm", "deg"});
+    flange.gross_outliers.every = outliers.integer("every");
+    if (flange.gross_outliers.every < 1) outliers.fail("every", "expected >= 1 (frames)");
+    flange.gross_outliers.mm = nonNegative(outliers, "mm");
+    flange.gross_outliers.deg = nonNegative(outliers, "deg");
+    if (flange.gross_outliers.mm == 0 && flange.gross_outliers.deg == 0) {
+      outliers.fail("mm", "give mm or deg > 0 (the size of the outliers)");
+    }
+  }
+  flange.seed = parseSeed(map);
+  return flange;
+}
+
+SimCameraConfig parseSim(const MapReader& map, const std::filesystem::path& base) {
+  map.allowOnly({"camera", "camera_file", "target", "target_file", "camera_T_target",
+                 "camera_T_targets", "base_T_camera", "base_T_target", "base_T_targets", "jitter",
+                 "blur_sigma_px", "noise_sigma", "seed", "flange_target"});
+  SimCameraConfig c;
+  c.intrinsics = parseSimLens(map, base);
+  c.target = parseTargetKeys(map, base);
+  parseSimPoses(map, &c);
   if (map.has("jitter")) {
     const MapReader jitter = map.map("jitter");
     jitter.allowOnly({"translation_mm", "rotation_deg"});
-    c.jitter.translation_mm = jitter.optionalNumber("translation_mm").value_or(0);
-    c.jitter.rotation_deg = jitter.optionalNumber("rotation_deg").value_or(0);
-    if (c.jitter.translation_mm < 0) jitter.fail("translation_mm", "expected >= 0");
-    if (c.jitter.rotation_deg < 0) jitter.fail("rotation_deg", "expected >= 0");
+    c.jitter = {nonNegative(jitter, "translation_mm"), nonNegative(jitter, "rotation_deg")};
   }
   c.render.blur_sigma_px = map.optionalNumber("blur_sigma_px").value_or(c.render.blur_sigma_px);
   c.render.noise_sigma = map.optionalNumber("noise_sigma").value_or(c.render.noise_sigma);
   if (c.render.blur_sigma_px < 0) map.fail("blur_sigma_px", "expected >= 0");
   if (c.render.noise_sigma < 0) map.fail("noise_sigma", "expected >= 0");
-  const int seed = map.optionalInteger("seed").value_or(1);
-  if (seed < 0) map.fail("seed", "expected >= 0");
-  c.seed = static_cast<std::uint64_t>(seed);
+  c.seed = parseSeed(map).value_or(c.seed);
+  if (map.has("flange_target")) c.flange_target = parseFlangeTarget(map.map("flange_target"), base);
   return c;
 }
 

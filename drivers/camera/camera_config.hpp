@@ -56,6 +56,14 @@ using SimJitter = sim::SimJitter;
 ///   jitter            `jitter` (above); default none
 ///   render            `blur_sigma_px` 0.6, `noise_sigma` 2.0 (renderer defaults)
 ///   seed              `seed` 1: noise and jitter; the same seed gives the same frames
+///   base_T_camera     the camera in the robot base frame; required with base_T_target(s) and
+///                     with flange_target
+///   flange_target     optional, a calibration board on the simulated robot's flange, shown while
+///                     Camera::setFlangePose holds a pose (sim::SimFlangeTarget):
+///                       `target` or `target_file` (exactly one), `flange_T_target` (required),
+///                       `robot_noise: {mm, deg}` (per-axis 1 sigma, Gaussian; default 0),
+///                       `gross_outliers: {every, mm, deg}` (every >= 1; mm or deg > 0; default
+///                       none), `seed` (default: derived from the sim seed)
 using SimCameraConfig = sim::SimSceneConfig;
 
 enum class TriggerMode { kSoftware, kFreeRun };

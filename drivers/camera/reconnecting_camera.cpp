@@ -40,6 +40,7 @@ bool ReconnectingCamera::tryOpen(std::string* failure) {
   try {
     inner_ = open_();
     last_info_ = inner_->info();
+    inner_->setFlangePose(base_T_flange_);
     return true;
   } catch (const std::exception& e) {
     // Grab never throws: a configuration error found on reopen is reported like a device error.
@@ -106,6 +107,11 @@ GrabResult ReconnectingCamera::grab(std::chrono::milliseconds timeout) {
       break;
   }
   return result;
+}
+
+void ReconnectingCamera::setFlangePose(const std::optional<geometry::Transform>& base_T_flange) {
+  base_T_flange_ = base_T_flange;
+  if (inner_) inner_->setFlangePose(base_T_flange);
 }
 
 CameraInfo ReconnectingCamera::info() const {

@@ -9,6 +9,7 @@
 #include <functional>
 #include <future>
 #include <memory>
+#include <optional>
 
 #include "camera.hpp"
 #include "camera_config.hpp"
@@ -35,6 +36,8 @@ class ReconnectingCamera : public Camera {
   GrabResult grab(std::chrono::milliseconds timeout) override;
   /// The inner camera's info; the last known one while disconnected.
   CameraInfo info() const override;
+  /// Passed on to the inner camera, and kept for a reopened one.
+  void setFlangePose(const std::optional<geometry::Transform>& base_T_flange) override;
 
   bool connected() const { return inner_ != nullptr; }
   int reopenCount() const { return reopens_; }             ///< successful reopens after a loss
@@ -60,6 +63,7 @@ class ReconnectingCamera : public Camera {
   int consecutive_timeouts_ = 0;
   std::uint64_t counter_ = 0;
   std::string last_failure_;
+  std::optional<geometry::Transform> base_T_flange_;  // the last setFlangePose, for a reopen
 };
 
 }  // namespace pickcell::camera

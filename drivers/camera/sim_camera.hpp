@@ -1,6 +1,8 @@
 // `sim` driver: a Camera over the simulated scene (sim::SimScene), so the whole cell runs without
-// hardware. Each grab renders the scene's next frame; its truth comes with the result
-// (GrabResult::simulated_truth), so tests and the service can compare results with it.
+// hardware. Each grab renders the scene's next frame: the work piece, or, while setFlangePose
+// holds a pose, the calibration board on the simulated robot's flange (`flange_target`). Its truth
+// comes with the result (GrabResult::simulated_truth), so tests and the service can compare
+// results with it.
 #pragma once
 
 #include <cstdint>
@@ -12,35 +14,33 @@
 
 namespace pickcell::camera {
 
-/// What the simulated camera showed in one frame (see lastTruth()).
-struct SimTruth {
-  std::uint64_t frame_counter = 0;
-  std::size_t pose_index = 0;  ///< which nominal pose (camera_T_targets index)
-  geometry::Transform camera_T_target = geometry::Transform::Identity();  ///< with jitter, mm
-};
-
 class SimCamera : public Camera {
  public:
   /// Throws pickcell::InputError for missing intrinsics, target or poses, or an apriltag target
-  /// (the renderer draws circle grids and chessboards).
+  /// (the renderer draws circle grids and chessboards), or a bad flange target.
   explicit SimCamera(SimCameraConfig config);
 
-  /// Never fails but for the renderer refusing the options (kError). Fills simulated_truth.
+  /// Never fails but for the renderer refusing the options, a flange pose without a configured
+  /// flange target or a non-finite flange pose (kError). Fills simulated_truth.
   GrabResult grab(std::chrono::milliseconds timeout) override;
   CameraInfo info() const override;
 
-  /// Truth of the last frame returned by grab(); nullopt before the first grab. Superseded by
-  /// GrabResult::simulated_truth (which needs no knowledge of the camera type); kept until every
-  /// user has switched.
-  std::optional<SimTruth> lastTruth() const { return last_; }
-  /// The pose the next grab will render, without jitter (the nominal pose).
+  /// With a pose, every grab shows the flange board (the work poses do not advance); with
+  /// nullopt, the work piece. Kept until changed.
+  void setFlangePose(const std::optional<geometry::Transform>& base_T_flange) override {
+    base_T_flange_ = base_T_flange;
+  }
+
+  /// The work pose the next work frame will render, without jitter (the nominal pose).
   const geometry::Transform& nextNominalPose() const { return scene_.nextNominalPose(); }
   const SimCameraConfig& config() const { return scene_.config(); }
 
  private:
+  sim::SimFrame render();
+
   sim::SimScene scene_;
+  std::optional<geometry::Transform> base_T_flange_;  // recorded flange pose; nullopt: work frames
   std::uint64_t counter_ = 0;
-  std::optional<SimTruth> last_;
 };
 
 }  // namespace pickcell::camera

@@ -14,17 +14,21 @@ constexpr std::chrono::milliseconds kProcessingAllowance{5000};
 // publish; the newest request is then served by the loop like any other.
 constexpr int kMaxBusyAnswers = 16;
 
+constexpr const char* kNoCalibrationDetail =
+    "no calibration active; picks are answered calibration_missing, commissioning commands "
+    "are served";
+
 }  // namespace
 
-CellController::CellController(RegisterBank& bank, PickCycle& cycle, ControllerHooks hooks)
+CellController::CellController(RegisterBank& bank, RequestHandler& cycle, ControllerHooks hooks)
     : CellController(bank, cycle, std::move(hooks), ControllerOptions{}) {}
 
-CellController::CellController(RegisterBank& bank, PickCycle& cycle, ControllerHooks hooks,
+CellController::CellController(RegisterBank& bank, RequestHandler& cycle, ControllerHooks hooks,
                                ControllerOptions options)
     : bank_(bank), cycle_(cycle), hooks_(std::move(hooks)), options_(options) {
   hang_timeout_ = options_.hang_timeout.count() > 0
                       ? options_.hang_timeout
-                      : cycle_.config().grab_timeout + kProcessingAllowance;
+                      : cycle_.grabTimeout() + kProcessingAllowance;
   if (hooks_.watchdog_interval.count() <= 0) hooks_.watchdog_interval = std::chrono::seconds(1);
   if (options_.idle_poll.count() <= 0) options_.idle_poll = std::chrono::milliseconds(50);
 }
@@ -87,15 +91,13 @@ std::optional<ControllerEvent> CellController::execute(const Transition& transit
   if (actions.has(A::kAnswerCameraFault)) {
     answerNow(target.state, ResultCode::kCameraFault, "camera fault: " + fault_detail_);
   }
-  if (actions.has(A::kAnswerUncalibrated)) answerUncalibrated(target.state);
   // A refused request means a newer one is waiting; the loop reads it next.
   if (actions.has(A::kBeginRequest) && bank_.beginRequest(request_)) {
     follow_up = ControllerEvent::kRequestAccepted;
   }
   if (actions.has(A::kRunCycle)) follow_up = runCycle();
   if (actions.has(A::kBootProbe)) {
-    follow_up = options_.probe_camera_at_start ? probe(cycle_.config().grab_timeout)
-                                               : ControllerEvent::kProbeOk;
+    follow_up = options_.probe_camera_at_start ? probe(cycle_.grabTimeout()) : usableCamera();
   }
   if (actions.has(A::kProbeCamera)) follow_up = probe(options_.probe_timeout);
   if (actions.has(A::kPublishState)) bank_.publishState(target.state, target.fault_code);
@@ -113,13 +115,9 @@ void CellController::reportStatus(ControllerState state) {
     case CellState::kBooting:
       text = "booting";
       break;
-    case CellState::kReady: {
-      const auto jobs = cycle_.config().jobs.size();
-      text = "ready: " + std::to_string(jobs) + (jobs == 1 ? " job" : " jobs");
-      const std::string camera = cycle_.cameraName();
-      if (!camera.empty()) text += ", camera " + camera;
+    case CellState::kReady:
+      text = "ready: " + cycle_.readyText();
       break;
-    }
     case CellState::kBusy:
       text = "busy";
       break;
@@ -128,6 +126,9 @@ void CellController::reportStatus(ControllerState state) {
              (fault_detail_.empty() ? "" : ": " + fault_detail_);
       break;
   }
+  // Transitions after every cycle report the resting state; only a change is news.
+  if (text == last_status_) return;
+  last_status_ = text;
   hooks_.status(published.state, text);
 }
 
@@ -140,18 +141,20 @@ ControllerEvent CellController::probe(std::chrono::milliseconds timeout) {
   markAlive();
   const bool ok = cycle_.probeCamera(timeout, &problem);
   markAlive();
-  if (ok) return ControllerEvent::kProbeOk;
+  if (ok) return usableCamera();
   fault_detail_ = problem;
   return ControllerEvent::kProbeFailed;
 }
 
+// With a usable camera the cell is ready, unless no calibration is active.
+ControllerEvent CellController::usableCamera() {
+  if (cycle_.hasCalibration()) return ControllerEvent::kProbeOk;
+  fault_detail_ = kNoCalibrationDetail;
+  return ControllerEvent::kCalibrationMissing;
+}
+
 void CellController::cycleLoop() {
-  if (cycle_.hasCalibration()) {
-    dispatch(ControllerEvent::kBootDone);
-  } else {
-    fault_detail_ = "no calibration loaded; every request is answered calibration_missing";
-    dispatch(ControllerEvent::kCalibrationMissing);
-  }
+  dispatch(ControllerEvent::kBootDone);
   while (!stop_.load()) {
     markAlive();
     if (const auto event = waitForEvent()) dispatch(*event);
@@ -179,14 +182,18 @@ ControllerEvent CellController::runCycle() {
   outcome_ = cycle_.run(request_);
   markAlive();
   switch (outcome_.result.code) {
-    case ResultCode::kSuccess:
-      return ControllerEvent::kCycleSucceeded;
     case ResultCode::kCameraFault:
       fault_detail_ = outcome_.detail;
       return ControllerEvent::kCameraLost;
     default:
-      return ControllerEvent::kCycleFailed;
+      break;
   }
+  if (!cycle_.hasCalibration()) {
+    fault_detail_ = kNoCalibrationDetail;
+    return ControllerEvent::kCycleDoneUncalibrated;
+  }
+  return outcome_.result.code == ResultCode::kSuccess ? ControllerEvent::kCycleSucceeded
+                                                      : ControllerEvent::kCycleFailed;
 }
 
 void CellController::publishCycleResult(CellState next_state) {
@@ -209,13 +216,6 @@ void CellController::answerNow(CellState state, ResultCode code, const std::stri
   outcome.result.job = request.job;
   outcome.detail = detail;
   // A stale publish means a newer request is already waiting; the loop answers it next.
-  outcome.published = bank_.publishResult(outcome.result, state) != PublishOutcome::kStale;
-  reportDone(outcome);
-}
-
-void CellController::answerUncalibrated(CellState state) {
-  // The cycle answers without grabbing (command, job, then calibration).
-  CycleOutcome outcome = cycle_.run(request_);
   outcome.published = bank_.publishResult(outcome.result, state) != PublishOutcome::kStale;
   reportDone(outcome);
 }

@@ -10,8 +10,10 @@
 //            published with state ready (or fault for kCameraFault) in one transaction.
 //   busy     a request_id written while busy is answered kBusy (response_id = that id) as soon
 //            as the running cycle ends; the running cycle's own result is then never visible.
-//   fault    fault_code kCalibrationMissing: no calibration. Every request is answered at once
-//            (kCalibrationMissing, or kUnknownCommand / kUnknownJob); the state stays fault.
+//   fault    fault_code kCalibrationMissing: no calibration is active. Requests are run as in
+//            ready (state busy meanwhile): picks answer kCalibrationMissing without grabbing,
+//            commissioning commands are served; the state returns to fault, or to ready once a
+//            command (accept) has activated a calibration.
 //            fault_code kCameraFault: the last grab failed. Every request is answered at once
 //            with kCameraFault; the camera is probed about every fault_probe_interval and the
 //            state returns to ready after a good frame.
@@ -36,6 +38,7 @@
 #include "cell/controller_transitions.hpp"
 #include "cell/pick_cycle.hpp"
 #include "cell/register_bank.hpp"
+#include "cell/request_handler.hpp"
 
 namespace pickcell::cell {
 
@@ -72,8 +75,8 @@ struct ControllerOptions {
 
 class CellController {
  public:
-  CellController(RegisterBank& bank, PickCycle& cycle, ControllerHooks hooks);
-  CellController(RegisterBank& bank, PickCycle& cycle, ControllerHooks hooks,
+  CellController(RegisterBank& bank, RequestHandler& cycle, ControllerHooks hooks);
+  CellController(RegisterBank& bank, RequestHandler& cycle, ControllerHooks hooks,
                  ControllerOptions options);
   CellController(const CellController&) = delete;
   CellController& operator=(const CellController&) = delete;
@@ -105,10 +108,10 @@ class CellController {
   std::optional<ControllerEvent> waitForEvent();
   ControllerEvent runCycle();
   ControllerEvent probe(std::chrono::milliseconds timeout);
+  ControllerEvent usableCamera();
   void publishCycleResult(CellState next_state);
   /// Answers request_ with `code` at once, publishing `state` with it.
   void answerNow(CellState state, ResultCode code, const std::string& detail);
-  void answerUncalibrated(CellState state);
   void answerBusy(PublishedState next, std::uint16_t running_id);
   void reportStatus(ControllerState state);
   /// The actions next() gives the heartbeat thread's event in the current state.
@@ -120,7 +123,7 @@ class CellController {
   void reportDone(const CycleOutcome& outcome);
 
   RegisterBank& bank_;
-  PickCycle& cycle_;
+  RequestHandler& cycle_;
   ControllerHooks hooks_;
   ControllerOptions options_;
   std::chrono::milliseconds hang_timeout_{0};
@@ -131,6 +134,7 @@ class CellController {
   std::atomic<CellState> state_{CellState::kBooting};
   // Written by start() before the threads exist, then by the cycle thread only:
   std::string fault_detail_;        // why the cell is in fault (status line, kCameraFault answers)
+  std::string last_status_;         // the status hook's last line (it reports changes only)
   Clock::time_point next_probe_{};  // camera fault: when to probe next
   std::uint64_t seen_ = 0;          // last handled request generation
   PlcRequest request_;              // the request being handled

@@ -34,6 +34,7 @@ Transition fromBooting(E event) {
     case E::kRequestAccepted:
     case E::kCycleSucceeded:
     case E::kCycleFailed:
+    case E::kCycleDoneUncalibrated:
     case E::kCameraLost:
       return ignored;
   }
@@ -61,6 +62,7 @@ Transition fromReady(E event) {
     case E::kProbeDue:
     case E::kCycleSucceeded:
     case E::kCycleFailed:
+    case E::kCycleDoneUncalibrated:
     case E::kCameraLost:
       return ignored;
   }
@@ -71,8 +73,10 @@ Transition fromBusy(E event) {
   const Transition ignored{S::kBusy, {}};
   switch (event) {
     case E::kCycleSucceeded:
-    case E::kCycleFailed:
-      return {S::kReady, {A::kPublishResult, A::kAnswerBusy}};
+    case E::kCycleFailed:  // report status: the cycle may have changed the calibration
+      return {S::kReady, {A::kPublishResult, A::kAnswerBusy, A::kReportStatus}};
+    case E::kCycleDoneUncalibrated:
+      return {S::kNoCalibration, {A::kPublishResult, A::kAnswerBusy, A::kReportStatus}};
     case E::kCameraLost:
       return {S::kCameraFault,
               {A::kPublishFaultCode, A::kPublishResult, A::kAnswerBusy, A::kPublishState,
@@ -102,6 +106,8 @@ Transition fromCameraFault(E event) {
       return {S::kCameraFault, {A::kProbeCamera}};
     case E::kProbeOk:
       return {S::kReady, {A::kPublishState, A::kReportStatus}};
+    case E::kCalibrationMissing:  // the camera is back, but no calibration is active
+      return {S::kNoCalibration, {A::kPublishState, A::kReportStatus}};
     case E::kProbeFailed:
       return {S::kCameraFault, {A::kScheduleProbe}};
     case E::kRequestArrived:
@@ -114,10 +120,10 @@ Transition fromCameraFault(E event) {
       return {S::kStopped, {}};
     case E::kStart:
     case E::kBootDone:
-    case E::kCalibrationMissing:
     case E::kRequestAccepted:
     case E::kCycleSucceeded:
     case E::kCycleFailed:
+    case E::kCycleDoneUncalibrated:
     case E::kCameraLost:
       return ignored;
   }
@@ -127,8 +133,10 @@ Transition fromCameraFault(E event) {
 Transition fromNoCalibration(E event) {
   const Transition ignored{S::kNoCalibration, {}};
   switch (event) {
-    case E::kRequestArrived:
-      return {S::kNoCalibration, {A::kAnswerUncalibrated}};
+    case E::kRequestArrived:  // served as in ready: commissioning needs the camera
+      return {S::kNoCalibration, {A::kBeginRequest}};
+    case E::kRequestAccepted:
+      return {S::kBusy, {A::kRunCycle}};
     case E::kHeartbeatDue:
       return {S::kNoCalibration, {A::kTickHeartbeat}};
     case E::kWatchdogDue:
@@ -140,10 +148,10 @@ Transition fromNoCalibration(E event) {
     case E::kCalibrationMissing:
     case E::kProbeOk:
     case E::kProbeFailed:
-    case E::kProbeDue:  // without a calibration the camera is never probed
-    case E::kRequestAccepted:
+    case E::kProbeDue:  // the camera is probed in camera fault only
     case E::kCycleSucceeded:
     case E::kCycleFailed:
+    case E::kCycleDoneUncalibrated:
     case E::kCameraLost:
       return ignored;
   }
@@ -228,6 +236,8 @@ std::string_view toString(ControllerEvent event) {
       return "cycle_succeeded";
     case E::kCycleFailed:
       return "cycle_failed";
+    case E::kCycleDoneUncalibrated:
+      return "cycle_done_uncalibrated";
     case E::kCameraLost:
       return "camera_lost";
     case E::kHeartbeatDue:
@@ -250,8 +260,6 @@ std::string_view toString(ControllerAction action) {
       return "answer_busy";
     case A::kAnswerCameraFault:
       return "answer_camera_fault";
-    case A::kAnswerUncalibrated:
-      return "answer_uncalibrated";
     case A::kBeginRequest:
       return "begin_request";
     case A::kRunCycle:

@@ -10,17 +10,23 @@
 //   booting        probe failed           camera fault   publish state, schedule probe, status
 //   ready          request arrived        ready          begin request
 //   ready          request accepted       busy           run cycle
-//   busy           cycle succeeded/failed ready          publish result, answer busy
+//   busy           cycle succeeded/failed ready          publish result, answer busy, status
+//   busy           cycle done uncalib.    no calib.      publish result, answer busy, status
 //   busy           camera lost            camera fault   publish fault code, publish result,
 //                                                        answer busy, publish state, schedule
 //                                                        probe, report status
 //   camera fault   probe due              camera fault   probe camera
 //   camera fault   probe ok               ready          publish state, report status
+//   camera fault   calibration missing    no calib.      publish state, report status
 //   camera fault   probe failed           camera fault   schedule probe
 //   camera fault   request arrived        camera fault   answer camera fault
-//   no calib.      request arrived        no calib.      answer uncalibrated
+//   no calib.      request arrived        no calib.      begin request
+//   no calib.      request accepted       busy           run cycle
 //   any but stopped  heartbeat/watchdog due  same        tick heartbeat / notify watchdog
 //   any but busy, stopped  shutdown       stopped        -
+// "calibration missing" is what a good probe (or the start without a probe) reports when no
+// calibration is active; "cycle done uncalibrated" ends a cycle (not a camera loss) after which
+// none is active. Report status only reaches the hook when the status line changed.
 // Every other pair leaves the state as it is and does nothing (tests/cell lists all of them).
 // Notably: a request while booting stays pending and is served once booting ends; the loop does
 // not read requests while busy (one written meanwhile is answered kBusy by "answer busy" when the
@@ -43,14 +49,14 @@ enum class ControllerState : std::uint8_t {
   kReady,          ///< waiting for a request
   kBusy,           ///< a pick cycle is running
   kCameraFault,    ///< fault, kCameraFault: the last grab failed; the camera is probed
-  kNoCalibration,  ///< fault, kCalibrationMissing: requests are answered without grabbing
+  kNoCalibration,  ///< fault, kCalibrationMissing: picks are refused, commissioning is served
   kStopped,        ///< the cycle loop has ended; the registers keep the last state
 };
 
 enum class ControllerEvent : std::uint8_t {
   kStart,               ///< start() was called
-  kBootDone,            ///< booting: a calibration is loaded
-  kCalibrationMissing,  ///< booting: no calibration is loaded
+  kBootDone,            ///< booting: the cycle loop runs, the start probe is next
+  kCalibrationMissing,  ///< a probe was good (or skipped) but no calibration is active
   kProbeOk,             ///< a probe grab gave a usable frame (or the start probe is off)
   kProbeFailed,         ///< a probe grab failed
   kProbeDue,            ///< the camera-fault probe interval has passed
@@ -58,6 +64,8 @@ enum class ControllerEvent : std::uint8_t {
   kRequestAccepted,     ///< the bank accepted the request (no newer one was waiting)
   kCycleSucceeded,      ///< the pick cycle answered kSuccess
   kCycleFailed,         ///< the pick cycle answered another code than kSuccess, kCameraFault
+  /// A cycle ended (not kCameraFault) and no calibration is active afterwards.
+  kCycleDoneUncalibrated,
   kCameraLost,          ///< the pick cycle answered kCameraFault
   kHeartbeatDue,        ///< heartbeat thread: a heartbeat period has passed, the loop is alive
   kWatchdogDue,         ///< heartbeat thread: a watchdog interval has passed, the loop is alive
@@ -71,9 +79,9 @@ enum class ControllerAction : std::uint8_t {
   kPublishResult,       ///< the cycle's result with the next state, one transaction; cycle_done
   kAnswerBusy,          ///< if that result was superseded: answer the newest request kBusy
   kAnswerCameraFault,   ///< answer the request kCameraFault at once
-  kAnswerUncalibrated,  ///< the cycle answers without grabbing (command, job, calibration)
   kBeginRequest,        ///< accept the request in the bank -> kRequestAccepted, or no event
-  kRunCycle,            ///< run the pick cycle -> kCycleSucceeded, kCycleFailed or kCameraLost
+  kRunCycle,  ///< run the request -> kCycleSucceeded, kCycleFailed, kCycleDoneUncalibrated, or
+              ///< kCameraLost
   kBootProbe,       ///< grab once (grab_timeout), unless the start probe is off -> probe ok/failed
   kProbeCamera,     ///< grab once (probe_timeout) -> kProbeOk or kProbeFailed
   kPublishState,    ///< state and fault_code of the next state

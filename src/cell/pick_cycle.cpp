@@ -7,10 +7,9 @@
 #include <set>
 #include <utility>
 
+#include "cell/locate.hpp"
 #include "cell/pick_chain.hpp"
 #include "io/errors.hpp"
-#include "vision/detector.hpp"
-#include "vision/pnp.hpp"
 
 namespace pickcell::cell {
 namespace {
@@ -31,12 +30,6 @@ bool isRigid(const geometry::Transform& t) {
   const geometry::Matrix3 r = t.linear();
   return (r.transpose() * r - geometry::Matrix3::Identity()).norm() < 1e-6 && r.determinant() > 0 &&
          m.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1));
-}
-
-std::string num(double value, int decimals) {
-  char text[48];
-  std::snprintf(text, sizeof text, "%.*f", decimals, value);
-  return text;
 }
 
 void validateTarget(const vision::TargetSpec& target, const std::string& key,
@@ -112,31 +105,6 @@ void validateConfig(const PickCycleConfig& config, const FrameSource& frames) {
   if (config.calibration) validateCalibration(*config.calibration, frames, file);
 }
 
-std::string frameStatusText(Frame::Status status) {
-  switch (status) {
-    case Frame::Status::kOk:
-      return "ok";
-    case Frame::Status::kTimeout:
-      return "timeout";
-    case Frame::Status::kDisconnected:
-      return "disconnected";
-    case Frame::Status::kError:
-      return "error";
-  }
-  return "error";
-}
-
-// Why a grabbed frame cannot be used, or "" when it can.
-std::string frameProblem(const Frame& frame) {
-  if (frame.status != Frame::Status::kOk) {
-    return "grab " + frameStatusText(frame.status) +
-           (frame.message.empty() ? std::string() : ": " + frame.message);
-  }
-  if (frame.image.empty()) return "grab returned an empty image";
-  if (frame.image.type() != CV_8UC1) return "grab returned an image that is not 8-bit grey";
-  return {};
-}
-
 }  // namespace
 
 PickCycle::PickCycle(PickCycleConfig config, FrameSource& frames)
@@ -184,9 +152,8 @@ PickCycle::Step PickCycle::runSteps(const PlcRequest& request, CycleOutcome& out
   const Job* job = nullptr;
   if (Step stop = checkRequest(request, job)) return stop;
   const CellCalibration& calibration = *config_.calibration;
-  cv::Mat image;
-  if (Step stop = grabFrame(calibration.camera, out, image)) return stop;
-  if (Step stop = locateWork(*job, calibration.camera, image, out)) return stop;
+  frames_.setFlangePose(std::nullopt);  // the frame is of the work piece
+  if (Step stop = locateWork(*job, calibration.camera, out)) return stop;
 
   // The research report's eq. (3): G_RH = G_RC G_CW G_WH.
   const geometry::Transform base_T_flange =
@@ -213,50 +180,61 @@ PickCycle::Step PickCycle::checkRequest(const PlcRequest& request, const Job*& j
   return std::nullopt;
 }
 
-// One grab; the frame must be usable and of the calibration's size.
-PickCycle::Step PickCycle::grabFrame(const vision::CameraIntrinsics& camera, CycleOutcome& out,
-                                     cv::Mat& image) {
-  const auto grab_start = Clock::now();
-  const Frame frame = frames_.grab(config_.grab_timeout);
-  out.grab_ms = msSince(grab_start);
-  if (std::string problem = frameProblem(frame); !problem.empty()) {
-    const bool driver_failed = frame.status != Frame::Status::kOk || frame.image.empty();
-    return Stop{driver_failed ? ResultCode::kCameraFault : ResultCode::kInternalError,
-                std::move(problem)};
-  }
-  if (frame.image.cols != camera.width || frame.image.rows != camera.height) {
-    return Stop{ResultCode::kCalibrationMissing,
-                "frame is " + std::to_string(frame.image.cols) + "x" +
-                    std::to_string(frame.image.rows) + " but the calibration is for " +
-                    std::to_string(camera.width) + "x" + std::to_string(camera.height)};
-  }
-  image = frame.image;
+// Grab, detection and PnP: camera_T_work and its reprojection RMS, within the limit.
+PickCycle::Step PickCycle::locateWork(const Job& job, const vision::CameraIntrinsics& camera,
+                                      CycleOutcome& out) {
+  LocateSpec spec;
+  spec.target = &job.target;
+  spec.object_points = &objectPoints(job);
+  spec.camera = &camera;
+  spec.what = "job " + std::to_string(job.id) + " target";
+  spec.camera_what = "the calibration";
+  spec.grab_timeout = config_.grab_timeout;
+  spec.max_rms_px = config_.max_reprojection_rms_px;
+  Located located = grabAndLocate(frames_, spec);
+  takeMeasurements(located, out);
+  if (!located.ok()) return Stop{located.code, std::move(located.detail)};
   return std::nullopt;
 }
 
-// Detection and PnP: camera_T_work and its reprojection RMS, which must be within the limit.
-PickCycle::Step PickCycle::locateWork(const Job& job, const vision::CameraIntrinsics& camera,
-                                      const cv::Mat& image, CycleOutcome& out) const {
-  const auto detect_start = Clock::now();
-  const vision::Detection detection = vision::detectTarget(image, job.target);
-  out.detect_ms = msSince(detect_start);
-  if (!detection.found) {
-    return Stop{ResultCode::kTargetNotFound,
-                "job " + std::to_string(job.id) + " target not found: " + detection.failure};
+void takeMeasurements(const Located& located, CycleOutcome& out) {
+  out.grab_ms = located.grab_ms;
+  out.detect_ms = located.detect_ms;
+  out.pnp_ms = located.pnp_ms;
+  out.result.reprojection_rms_px = located.rms_px;
+  out.camera_T_work = located.camera_T_target;
+}
+
+const std::vector<Eigen::Vector3d>& PickCycle::objectPoints(const Job& job) const {
+  return object_points_[static_cast<std::size_t>(&job - config_.jobs.data())];
+}
+
+std::string PickCycle::readyText() const {
+  const auto jobs = config_.jobs.size();
+  std::string text = std::to_string(jobs) + (jobs == 1 ? " job" : " jobs");
+  const std::string camera = cameraName();
+  if (!camera.empty()) text += ", camera " + camera;
+  if (const auto& c = config_.calibration; c && c->sigma_mm > 0) {
+    char sigma[96];
+    std::snprintf(sigma, sizeof sigma, ", calibration 1 sigma %.3f mm %.4f deg", c->sigma_mm,
+                  c->sigma_deg);
+    text += sigma;
   }
-  const std::size_t job_index = static_cast<std::size_t>(&job - config_.jobs.data());
-  const auto pnp_start = Clock::now();
-  const vision::PnpResult pnp = vision::estimatePose(camera, object_points_[job_index], detection);
-  out.pnp_ms = msSince(pnp_start);
-  if (!pnp.ok) return Stop{ResultCode::kPoorDetection, "pose estimation failed: " + pnp.failure};
-  out.result.reprojection_rms_px = pnp.rms_px;
-  out.camera_T_work = pnp.camera_T_target;
-  if (!(pnp.rms_px <= config_.max_reprojection_rms_px)) {
-    return Stop{ResultCode::kPoorDetection, "reprojection RMS " + num(pnp.rms_px, 3) +
-                                                " px exceeds the limit " +
-                                                num(config_.max_reprojection_rms_px, 3) + " px"};
-  }
-  return std::nullopt;
+  return text;
+}
+
+void PickCycle::setCalibration(std::optional<CellCalibration> calibration) {
+  if (calibration) validateCalibration(*calibration, frames_, calibration->file);
+  config_.calibration = std::move(calibration);
+}
+
+bool PickCycle::setGrasp(std::uint16_t job_id, const geometry::Transform& work_T_flange) {
+  if (!isRigid(work_T_flange)) return false;
+  const auto it = std::find_if(config_.jobs.begin(), config_.jobs.end(),
+                               [job_id](const Job& job) { return job.id == job_id; });
+  if (it == config_.jobs.end()) return false;
+  it->work_T_flange = work_T_flange;
+  return true;
 }
 
 }  // namespace pickcell::cell

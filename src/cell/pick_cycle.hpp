@@ -19,7 +19,9 @@
 #include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
 
+#include "cell/locate.hpp"
 #include "cell/register_map.hpp"
+#include "cell/request_handler.hpp"
 #include "cell/requests.hpp"
 #include "cell/workspace.hpp"
 #include "geometry/transform.hpp"
@@ -51,6 +53,12 @@ class FrameSource {
   virtual int height() const = 0;
   /// Short description for status lines and logs, e.g. "sim" or "gige 192.168.10.20".
   virtual std::string name() const { return {}; }
+  /// Where the robot says its flange is for the next frames, when they are of the board on the
+  /// flange (capture_sample, check_pose); nullopt for frames of the work piece. Only a simulated
+  /// robot cell uses it (camera::Camera::setFlangePose); real cameras ignore it.
+  virtual void setFlangePose(const std::optional<geometry::Transform>& base_T_flange) {
+    static_cast<void>(base_T_flange);
+  }
 };
 
 /// A work target and its grasp, selected by the PLC's `job` register.
@@ -66,6 +74,13 @@ struct Job {
 struct CellCalibration {
   vision::CameraIntrinsics camera;
   geometry::Transform base_T_camera = geometry::Transform::Identity();
+  /// The calibration board on the flange, as solved with it (check_pose needs it); absent when
+  /// the calibration came without one.
+  std::optional<geometry::Transform> flange_T_target;
+  /// 1-sigma of base_T_camera (largest axis), 0 if unknown; for status lines.
+  double sigma_mm = 0;
+  double sigma_deg = 0;
+  std::string file;  ///< where it was read from, for logs
 };
 
 /// Keys named in configuration errors (InputError::key), as in the daemon's YAML: "jobs",
@@ -98,7 +113,10 @@ struct CycleOutcome {
   bool published = false;
 };
 
-class PickCycle {
+/// Copies what grabAndLocate() measured (times, RMS, camera_T_work) into an outcome.
+void takeMeasurements(const Located& located, CycleOutcome& out);
+
+class PickCycle : public RequestHandler {
  public:
   /// Validates the configuration (see the keys above; unique job ids, usable targets, rigid
   /// transforms, the workspace by validate(const Workspace&), and the calibration's image size
@@ -116,16 +134,31 @@ class PickCycle {
   /// The robot pose registers are not used by locate-and-pick, so an invalid robot pose is no
   /// error for it (kInvalidRobotPose is reserved for commands that need the pose).
   /// Never throws; an unexpected exception becomes kInternalError.
-  CycleOutcome run(const PlcRequest& request);
+  CycleOutcome run(const PlcRequest& request) override;
 
   /// One grab, for checking that a lost camera is back (used by CellController in fault).
   /// Returns true for a usable frame, else false and the reason in `message` (may be null).
-  bool probeCamera(std::chrono::milliseconds timeout, std::string* message);
+  bool probeCamera(std::chrono::milliseconds timeout, std::string* message) override;
 
   const PickCycleConfig& config() const { return config_; }
-  bool hasCalibration() const { return config_.calibration.has_value(); }
+  bool hasCalibration() const override { return config_.calibration.has_value(); }
+  std::chrono::milliseconds grabTimeout() const override { return config_.grab_timeout; }
+  /// "N jobs, camera NAME".
+  std::string readyText() const override;
   /// The source's name() (for status lines).
   std::string cameraName() const { return frames_.name(); }
+
+  /// Replaces the active calibration (commissioning's accept and rollback); nullopt removes it.
+  /// Validated as in the constructor: throws pickcell::InputError and keeps the old one.
+  /// Call from the thread that runs run().
+  void setCalibration(std::optional<CellCalibration> calibration);
+  /// Replaces a job's grasp (teach_grasp). False (nothing changed) for an unknown job or a
+  /// transform that is not rigid. Call from the thread that runs run().
+  bool setGrasp(std::uint16_t job_id, const geometry::Transform& work_T_flange);
+  /// The configured job with this id, or null.
+  const Job* findJob(std::uint16_t id) const;
+  /// The job's target points (objectPoints(job.target)); `job` must be one of config().jobs.
+  const std::vector<Eigen::Vector3d>& objectPoints(const Job& job) const;
 
  private:
   /// Why a step of run() ends the cycle early.
@@ -135,13 +168,10 @@ class PickCycle {
   };
   using Step = std::optional<Stop>;  ///< nullopt: go on with the next step
 
-  const Job* findJob(std::uint16_t id) const;
   // The steps of run(), in order; each fills in what it measured in `out`.
   Step runSteps(const PlcRequest& request, CycleOutcome& out);
   Step checkRequest(const PlcRequest& request, const Job*& job) const;
-  Step grabFrame(const vision::CameraIntrinsics& camera, CycleOutcome& out, cv::Mat& image);
-  Step locateWork(const Job& job, const vision::CameraIntrinsics& camera, const cv::Mat& image,
-                  CycleOutcome& out) const;
+  Step locateWork(const Job& job, const vision::CameraIntrinsics& camera, CycleOutcome& out);
 
   PickCycleConfig config_;
   FrameSource& frames_;

@@ -1,6 +1,7 @@
 #include "cell/register_bank.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace pickcell::cell {
@@ -33,6 +34,8 @@ RegisterBank::RegisterBank(const RegisterMapOptions& options) : options_(options
   // request_id starts at 0, so response_id starts different from it: no result yet.
   words_[reg::kResponseId] = differentFrom(0);
   words_[reg::kResultCode] = static_cast<std::uint16_t>(ResultCode::kPending);
+  words_[reg::kCalibVerdict] = 0xFFFF;
+  words_[reg::kNextPoseIndex] = 0xFFFF;
 }
 
 ModbusException RegisterBank::plcRead(std::uint16_t address, std::uint16_t count,
@@ -166,7 +169,7 @@ PublishOutcome RegisterBank::publishResult(const CycleResult& result, CellState 
   // Encode before taking the lock; only copies happen under it.
   std::array<Words, reg::kPoseValues> setpoint{};
   bool encodable = true;
-  if (result.code == ResultCode::kSuccess) {
+  if (result.code == ResultCode::kSuccess && result.carries_setpoint) {
     std::vector<double> values;
     try {
       values = geometry::toValues(options_.pose_convention, result.base_T_flange);
@@ -204,6 +207,53 @@ PublishOutcome RegisterBank::publishResult(const CycleResult& result, CellState 
     words_[reg::kFaultCode] = 0;
   }
   return encodable ? PublishOutcome::kPublished : PublishOutcome::kEncodingFailed;
+}
+
+Words RegisterBank::informationWords(double value, double step) const {
+  // Saturate rather than fail: these registers inform the PLC, they never move the robot.
+  const double limit = options_.encoding == ValueEncoding::kScaledInt32 ? 2.0e9 * step : 3.0e38;
+  const double clamped = std::isnan(value) ? 0.0 : std::clamp(value, -limit, limit);
+  const auto encoded = encodeReal(clamped, options_.encoding, options_.word_order, step);
+  return encoded.status == EncodeStatus::kOk ? encoded.words : Words{};
+}
+
+void RegisterBank::publishCommissioning(const CommissioningRegisters& v) {
+  std::array<Words, reg::kPoseValues> next_pose{};
+  if (v.next_pose_index) {
+    std::vector<double> values;
+    try {
+      values = geometry::toValues(options_.pose_convention, v.next_pose);
+    } catch (const std::invalid_argument&) {
+      values.clear();
+    }
+    for (std::size_t i = 0; i < values.size() && i < next_pose.size(); ++i) {
+      next_pose[i] = informationWords(values[i], pose_steps_[i]);
+    }
+  }
+  const Words rms = informationWords(v.rms_px, scaledStep("px"));
+  const Words sigma_mm = informationWords(v.sigma_mm, scaledStep("mm"));
+  const Words sigma_deg = informationWords(v.sigma_deg, scaledStep("deg"));
+  const Words predicted = informationWords(v.predicted_error_mm, scaledStep("mm"));
+  const Words check_mm = informationWords(v.check_error_mm, scaledStep("mm"));
+  const Words check_deg = informationWords(v.check_error_deg, scaledStep("deg"));
+
+  const std::lock_guard lock(mutex_);
+  words_[reg::kSampleCount] = v.sample_count;
+  words_[reg::kSolveState] = static_cast<std::uint16_t>(v.solve_state);
+  words_[reg::kSolveCount] = v.solve_count;
+  words_[reg::kCalibVerdict] = v.verdict;
+  words_[reg::kCalibOutliers] = v.outliers;
+  words_[reg::kCalibSamplesUsed] = v.samples_used;
+  putRealLocked(reg::kCalibRms, rms);
+  putRealLocked(reg::kCalibSigmaMm, sigma_mm);
+  putRealLocked(reg::kCalibSigmaDeg, sigma_deg);
+  putRealLocked(reg::kCalibPredictedError, predicted);
+  words_[reg::kCalibrationSource] = static_cast<std::uint16_t>(v.source);
+  words_[reg::kDriftWarning] = v.drift_warning ? 1 : 0;
+  putRealLocked(reg::kCheckErrorMm, check_mm);
+  putRealLocked(reg::kCheckErrorDeg, check_deg);
+  words_[reg::kNextPoseIndex] = v.next_pose_index.value_or(0xFFFF);
+  for (int i = 0; i < reg::kPoseValues; ++i) putRealLocked(reg::kNextPose + 2 * i, next_pose[i]);
 }
 
 std::vector<std::uint16_t> RegisterBank::snapshot() const {

@@ -89,6 +89,11 @@ class RegisterBank {
   /// Publishes a complete result and `next_state` in one transaction, response_id included.
   PublishOutcome publishResult(const CycleResult& result, CellState next_state = CellState::kReady);
 
+  /// Writes the commissioning block in one transaction. Values that the encoding cannot hold
+  /// (beyond the scaled int32 range, not finite) are written saturated, or 0 for NaN; they are
+  /// information for the PLC, never a setpoint.
+  void publishCommissioning(const CommissioningRegisters& values);
+
   /// A copy of registers [0, reg::kAddressSpan) (unmapped ones read 0); for tests and logs.
   std::vector<std::uint16_t> snapshot() const;
 
@@ -98,6 +103,7 @@ class RegisterBank {
   void invalidateLocked(std::uint16_t new_request_id);
   void putRealLocked(std::uint16_t address, Words words);
   double readRealLocked(std::uint16_t address, double step) const;
+  Words informationWords(double value, double step) const;
 
   RegisterMapOptions options_;
   std::array<Slot, reg::kAddressSpan> slots_{};

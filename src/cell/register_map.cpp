@@ -45,6 +45,10 @@ std::string mdField(const std::string& text) {
   return escaped;
 }
 
+}  // namespace
+
+namespace internal {
+
 void writeRow(std::ostream& out, RegisterFormat format, const std::vector<std::string>& fields) {
   if (format == RegisterFormat::kCsv) {
     for (std::size_t i = 0; i < fields.size(); ++i) out << (i ? "," : "") << csvField(fields[i]);
@@ -65,7 +69,10 @@ void writeHeader(std::ostream& out, RegisterFormat format, const std::vector<std
   }
 }
 
-}  // namespace
+}  // namespace internal
+
+using internal::writeHeader;
+using internal::writeRow;
 
 std::string_view cellStateName(CellState state) {
   switch (state) {
@@ -111,6 +118,18 @@ std::string_view resultCodeName(ResultCode code) {
       return "timeout";
     case ResultCode::kInternalError:
       return "internal_error";
+    case ResultCode::kNothingToAccept:
+      return "nothing_to_accept";
+    case ResultCode::kVerdictNotOk:
+      return "verdict_not_ok";
+    case ResultCode::kDuplicatePose:
+      return "duplicate_pose";
+    case ResultCode::kTooFewSamples:
+      return "too_few_samples";
+    case ResultCode::kStorageError:
+      return "storage_error";
+    case ResultCode::kNotConfigured:
+      return "not_configured";
     case ResultCode::kPending:
       return "pending";
   }
@@ -139,8 +158,8 @@ std::string_view resultCodeDescription(ResultCode code) {
     case ResultCode::kTiltLimit:
       return "The computed setpoint tilts the tool beyond the configured limit.";
     case ResultCode::kInvalidRobotPose:
-      return "The robot_* registers do not form a valid pose (not finite, bad rotation). Reserved "
-             "for commands that use the robot pose.";
+      return "The robot_* registers do not form a valid pose (not finite, bad rotation); only "
+             "commands that use the robot pose (capture_sample, check_pose, teach_grasp) check it.";
     case ResultCode::kPoorDetection:
       return "The target was found but its fit residual exceeds the configured limit.";
     case ResultCode::kNotReady:
@@ -151,6 +170,23 @@ std::string_view resultCodeDescription(ResultCode code) {
              "instead.";
     case ResultCode::kInternalError:
       return "Unexpected failure inside pickcelld; see the daemon log.";
+    case ResultCode::kNothingToAccept:
+      return "accept: no solve has finished since the last accept; rollback: there is no "
+             "previous calibration. Nothing was changed.";
+    case ResultCode::kVerdictNotOk:
+      return "accept refused: calib_verdict is not ok. Record more poses and solve again, or "
+             "write job = 1 with accept to activate it anyway.";
+    case ResultCode::kDuplicatePose:
+      return "capture_sample: the robot pose equals one already in the capture set; move the "
+             "robot first. Nothing was recorded.";
+    case ResultCode::kTooFewSamples:
+      return "solve: the capture set has fewer samples than commissioning.min_samples.";
+    case ResultCode::kStorageError:
+      return "The state directory could not be written (permissions, disk full); see the "
+             "daemon log. Nothing was changed.";
+    case ResultCode::kNotConfigured:
+      return "The command needs the configuration's commissioning section (the board on the "
+             "flange, the lens).";
     case ResultCode::kPending:
       return "No valid result: the request is in progress, or no request was made yet. "
              "Never a final answer.";
@@ -160,7 +196,7 @@ std::string_view resultCodeDescription(ResultCode code) {
 
 std::vector<ResultCode> allResultCodes() {
   std::vector<ResultCode> codes;
-  for (std::uint16_t c = 0; c <= static_cast<std::uint16_t>(ResultCode::kInternalError); ++c) {
+  for (std::uint16_t c = 0; c <= static_cast<std::uint16_t>(ResultCode::kNotConfigured); ++c) {
     codes.push_back(static_cast<ResultCode>(c));
   }
   codes.push_back(ResultCode::kPending);
@@ -217,7 +253,7 @@ std::vector<PoseField> poseFields(PoseConvention convention) {
   return fields;
 }
 
-namespace {
+namespace internal {
 
 RegisterInfo u16(std::string name, std::uint16_t address, Access access, std::string unit,
                  std::string description) {
@@ -231,6 +267,13 @@ RegisterInfo real(std::string name, std::uint16_t address, Access access, std::s
   return RegisterInfo{std::move(name), address,         2,    RegisterType::kReal32,
                       access,          std::move(unit), step, std::move(description)};
 }
+
+}  // namespace internal
+
+namespace {
+
+using internal::real;
+using internal::u16;
 
 // The status block and the result block's 16-bit registers.
 std::vector<RegisterInfo> statusAndResultWords(const RegisterMapOptions& options,
@@ -284,24 +327,27 @@ std::vector<RegisterInfo> registerMap(const RegisterMapOptions& options) {
     map.push_back(real("setpoint_" + fields[i].name, reg::kSetpoint + 2 * i, A::kRead,
                        fields[i].unit,
                        "Flange target base_T_flange, " + fields[i].name + " (" + convention +
-                           "); 0 unless result_code is 0."));
+                           "); 0 unless result_code is 0 for locate_and_pick."));
   }
   map.push_back(u16("cycle_time_ms", reg::kCycleTimeMs, A::kRead, "ms",
                     "Time from accepting the request to publishing the result; saturates at "
                     "65535."));
   map.push_back(real("reprojection_rms_px", reg::kReprojectionRms, A::kRead, "px",
-                     "RMS reprojection error of the target fit; 0 if no target was fitted."));
+                     "RMS reprojection error of the target fit (capture_sample: of the captured "
+                     "view); 0 if no target was fitted."));
   map.push_back(u16("command", reg::kCommand, A::kReadWrite, "",
-                    "1 locate-and-pick (fixed). Write before incrementing request_id."));
+                    "1 locate_and_pick (fixed); 2 to 8 commissioning, see the command code "
+                    "table. Write before incrementing request_id."));
   map.push_back(u16("job", reg::kJob, A::kReadWrite, "",
-                    "Selects the configured work target and grasp. Write before incrementing "
-                    "request_id."));
+                    "Selects the configured work target and grasp (accept: 1 = activate even if "
+                    "the verdict is not ok). Write before incrementing request_id."));
   for (int i = 0; i < reg::kPoseValues; ++i) {
     map.push_back(real("robot_" + fields[i].name, reg::kRobotPose + 2 * i, A::kReadWrite,
                        fields[i].unit,
                        "Current flange pose base_T_flange, " + fields[i].name + " (" + convention +
                            "). Write before incrementing request_id."));
   }
+  for (auto& info : internal::commissioningRegisters(options)) map.push_back(std::move(info));
   map.push_back(u16("request_id", reg::kRequestId, A::kReadWrite, "",
                     "Write a value different from the current one (current + 1) to start a "
                     "request; command, job and robot pose must already be written."));

@@ -28,7 +28,7 @@ class MapReader;
 namespace pickcell::cell {
 
 /// Bumped whenever an address or a meaning changes; appending registers to a block also bumps it.
-inline constexpr std::uint16_t kRegisterMapVersion = 1;
+inline constexpr std::uint16_t kRegisterMapVersion = 2;
 
 namespace reg {
 // Status block (read-only).
@@ -63,8 +63,30 @@ inline constexpr std::uint16_t kRobotPose = 202;  // 6 values x 2 registers: 202
 inline constexpr std::uint16_t kRequestId = 214;
 inline constexpr std::uint16_t kRequestEnd = 215;
 
-/// Size of a flat image of the whole address range (0 .. kRequestEnd - 1).
-inline constexpr std::uint16_t kAddressSpan = kRequestEnd;
+// Commissioning block (read-only). Unlike the result block it is not cleared by a new request:
+// each value holds until a command or the background solve changes it, always in one
+// transaction, and before the result of the command that changed it is published.
+inline constexpr std::uint16_t kCommissionBase = 300;
+inline constexpr std::uint16_t kSampleCount = 300;
+inline constexpr std::uint16_t kSolveState = 301;
+inline constexpr std::uint16_t kSolveCount = 302;
+inline constexpr std::uint16_t kCalibVerdict = 303;
+inline constexpr std::uint16_t kCalibOutliers = 304;
+inline constexpr std::uint16_t kCalibSamplesUsed = 305;
+inline constexpr std::uint16_t kCalibRms = 306;             // 2 registers
+inline constexpr std::uint16_t kCalibSigmaMm = 308;         // 2 registers
+inline constexpr std::uint16_t kCalibSigmaDeg = 310;        // 2 registers
+inline constexpr std::uint16_t kCalibPredictedError = 312;  // 2 registers
+inline constexpr std::uint16_t kCalibrationSource = 314;
+inline constexpr std::uint16_t kDriftWarning = 315;
+inline constexpr std::uint16_t kCheckErrorMm = 316;   // 2 registers
+inline constexpr std::uint16_t kCheckErrorDeg = 318;  // 2 registers
+inline constexpr std::uint16_t kNextPoseIndex = 320;
+inline constexpr std::uint16_t kNextPose = 321;  // 6 values x 2 registers: 321..332
+inline constexpr std::uint16_t kCommissionEnd = 333;
+
+/// Size of a flat image of the whole address range (0 .. kCommissionEnd - 1).
+inline constexpr std::uint16_t kAddressSpan = kCommissionEnd;
 inline constexpr int kPoseValues = 6;
 }  // namespace reg
 
@@ -76,10 +98,31 @@ enum class CellState : std::uint16_t {
   kFault = 3,
 };
 
-/// `command` register.
+/// `command` register (the command code table: commandName, commandDescription).
 enum class Command : std::uint16_t {
   kNone = 0,           ///< no operation; a request with it is answered kUnknownCommand
   kLocateAndPick = 1,  ///< fixed: locate the work target, answer the flange setpoint
+  kCaptureSample = 2,  ///< grab, detect the flange board, add (image, robot_*) to the capture set
+  kSolve = 3,          ///< start calibrating the capture set in the background
+  kAccept = 4,         ///< make the last solved calibration the active one (job 1: override)
+  kRollback = 5,       ///< make the calibration active before the last accept active again
+  kCheckPose = 6,      ///< compare robot_* with the flange pose the camera sees
+  kTeachGrasp = 7,     ///< learn the job's work_T_flange from the image and robot_*
+  kClearSamples = 8,   ///< start a new capture set (the old one is kept, renamed)
+};
+
+/// `solve_state` register.
+enum class SolveState : std::uint16_t {
+  kNone = 0,     ///< no solve since the daemon started
+  kRunning = 1,  ///< a solve is running; calibration commands answer busy
+  kDone = 2,     ///< the last solve ended; calib_* hold its result
+};
+
+/// `calibration_source` register: where the active calibration came from.
+enum class CalibrationSource : std::uint16_t {
+  kNone = 0,           ///< no calibration: picks answer calibration_missing
+  kConfiguration = 1,  ///< the configuration's `calibration` file
+  kStateDirectory = 2,  ///< accepted (or rolled back) through commissioning
 };
 
 /// `result_code` register (and `fault_code`, which uses the same numbers). 0 is fixed.
@@ -98,10 +141,20 @@ enum class ResultCode : std::uint16_t {
   kNotReady = 11,           ///< request while booting or in fault
   kTimeout = 12,            ///< the cycle exceeded its time budget
   kInternalError = 13,      ///< bug or unexpected failure; see the daemon log
+  kNothingToAccept = 14,    ///< accept with no solved result, rollback with no previous one
+  kVerdictNotOk = 15,       ///< accept refused: the solve's verdict is not ok (job 1 overrides)
+  kDuplicatePose = 16,      ///< capture with a robot pose already in the capture set
+  kTooFewSamples = 17,      ///< solve with fewer samples than commissioning.min_samples
+  kStorageError = 18,       ///< the state directory could not be written; nothing changed
+  kNotConfigured = 19,      ///< the command needs the configuration's `commissioning` section
   kPending = 0xFFFF,        ///< no valid result: a request is in progress, or none was made yet
 };
 
 std::string_view cellStateName(CellState state);
+std::string_view commandName(Command command);
+std::string_view commandDescription(Command command);
+/// Every command except kNone, in numeric order.
+std::vector<Command> allCommands();
 std::string_view resultCodeName(ResultCode code);
 std::string_view resultCodeDescription(ResultCode code);
 /// Every defined result code, in numeric order (kPending last).
@@ -169,5 +222,20 @@ std::optional<RegisterFormat> parseRegisterFormat(std::string_view name);  // "c
 void writeRegisterMap(std::ostream& out, RegisterFormat format, const RegisterMapOptions& options);
 /// Prints the result codes as a table: code, name, description.
 void writeResultCodes(std::ostream& out, RegisterFormat format);
+/// Prints the command codes as a table: code, name, description.
+void writeCommandCodes(std::ostream& out, RegisterFormat format);
+/// Prints the calib_verdict codes as a table: code, name, what to do.
+void writeVerdictCodes(std::ostream& out, RegisterFormat format);
+
+namespace internal {
+/// The commissioning block's entries (register_map_commissioning.cpp).
+std::vector<RegisterInfo> commissioningRegisters(const RegisterMapOptions& options);
+RegisterInfo u16(std::string name, std::uint16_t address, Access access, std::string unit,
+                 std::string description);
+RegisterInfo real(std::string name, std::uint16_t address, Access access, std::string unit,
+                  std::string description);
+void writeRow(std::ostream& out, RegisterFormat format, const std::vector<std::string>& fields);
+void writeHeader(std::ostream& out, RegisterFormat format, const std::vector<std::string>& names);
+}  // namespace internal
 
 }  // namespace pickcell::cell

@@ -34,10 +34,34 @@ struct CycleResult {
   ResultCode code = ResultCode::kInternalError;
   std::uint16_t command = 0;
   std::uint16_t job = 0;
-  /// The flange target; written to setpoint_* only when code is kSuccess (else they read 0).
+  /// The flange target; written to setpoint_* only when code is kSuccess and carries_setpoint
+  /// (else they read 0).
   geometry::Transform base_T_flange = geometry::Transform::Identity();
+  /// False for answers that are no flange target (the commissioning commands): their setpoint
+  /// registers read 0 even on success, so nothing but a pick can hand the robot a target.
+  bool carries_setpoint = true;
   std::uint32_t cycle_time_ms = 0;  ///< saturates at 65535 in the register
   double reprojection_rms_px = 0;
+};
+
+/// The commissioning block's values (register_map.hpp, 300..332), published as a whole.
+struct CommissioningRegisters {
+  std::uint16_t sample_count = 0;
+  SolveState solve_state = SolveState::kNone;
+  std::uint16_t solve_count = 0;
+  std::uint16_t verdict = 0xFFFF;  ///< calibration::Verdict, 0xFFFF none yet
+  std::uint16_t outliers = 0;
+  std::uint16_t samples_used = 0;
+  double rms_px = 0;
+  double sigma_mm = 0;
+  double sigma_deg = 0;
+  double predicted_error_mm = 0;
+  CalibrationSource source = CalibrationSource::kNone;
+  bool drift_warning = false;
+  double check_error_mm = 0;
+  double check_error_deg = 0;
+  std::optional<std::uint16_t> next_pose_index;  ///< nullopt: no suggestion (reads 65535)
+  geometry::Transform next_pose = geometry::Transform::Identity();  ///< base_T_flange, mm
 };
 
 }  // namespace pickcell::cell

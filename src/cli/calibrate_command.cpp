@@ -4,9 +4,9 @@
 
 #include "cli/cli.hpp"
 #include "cli/commands.hpp"
-#include "cli/detection.hpp"
 #include "calibration/calibration_file.hpp"
 #include "calibration/dataset.hpp"
+#include "calibration/pipeline.hpp"
 #include "calibration/report.hpp"
 #include "calibration/verify.hpp"
 #include "io/errors.hpp"
@@ -16,18 +16,22 @@ namespace pickcell::cli {
 namespace {
 
 namespace fs = std::filesystem;
+using calibration::cameraSize;
 using calibration::Dataset;
+using calibration::detectAll;
+using calibration::DetectionRun;
+using calibration::failureText;
 using calibration::IntrinsicsMode;
+using calibration::makeRecord;
+using calibration::samplesFrom;
+using calibration::solverOptions;
 
 // The solver needs at least this many detected views.
-constexpr std::size_t kMinSamples = 3;
+constexpr std::size_t kMinSamples = calibration::kMinSolveSamples;
 
 IntrinsicsMode chooseIntrinsicsMode(const std::string& command, const Dataset& dataset,
                                     const std::optional<std::string>& requested) {
-  if (!requested) {
-    if (!dataset.camera) return IntrinsicsMode::kEstimate;
-    return dataset.camera->calibrated ? IntrinsicsMode::kFixed : IntrinsicsMode::kRefine;
-  }
+  if (!requested) return calibration::defaultIntrinsicsMode(dataset);
   const auto mode = calibration::parseIntrinsicsMode(*requested);
   if (!mode) {
     throw UsageError(command,
@@ -41,10 +45,6 @@ IntrinsicsMode chooseIntrinsicsMode(const std::string& command, const Dataset& d
   return *mode;
 }
 
-std::string failureText(const vision::Detection& d) {
-  return d.failure.empty() ? std::string("target not found") : d.failure;
-}
-
 // Detection failures are not errors: the images are left out, and listed.
 void listRejected(const Dataset& dataset, const DetectionRun& run, std::ostream& err) {
   for (std::size_t i = 0; i < run.detections.size(); ++i) {
@@ -53,24 +53,6 @@ void listRejected(const Dataset& dataset, const DetectionRun& run, std::ostream&
     err << "pickcell: warning: " << dataset.poses_file << ":" << entry.line << ": "
         << entry.image_text << ": left out: " << failureText(run.detections[i]) << "\n";
   }
-}
-
-calibration::Options solverOptions(const Dataset& dataset, IntrinsicsMode mode,
-                                   const ImageSize& size) {
-  calibration::Options options;
-  options.mount = dataset.mount;
-  options.intrinsics_mode = mode;
-  if (dataset.camera) {
-    options.initial_intrinsics = *dataset.camera;
-  } else {
-    options.initial_intrinsics.width = size.width;
-    options.initial_intrinsics.height = size.height;
-  }
-  // Noise levels written in dataset.yaml are the user's knowledge of the robot: use them as given.
-  if (dataset.robot_sigma_mm) options.robot_sigma_mm = *dataset.robot_sigma_mm;
-  if (dataset.robot_sigma_deg) options.robot_sigma_deg = *dataset.robot_sigma_deg;
-  if (dataset.robot_sigma_mm || dataset.robot_sigma_deg) options.estimate_robot_sigma = false;
-  return options;
 }
 
 bool tooFew(std::size_t usable, std::size_t total, std::size_t needed, const std::string& what,
@@ -86,66 +68,6 @@ void reportSolverFailure(const calibration::Result& result, std::ostream& err) {
   err << "pickcell: error: calibration failed (" << calibration::statusName(result.status) << ")";
   if (!result.message.empty()) err << ": " << result.message;
   err << "\n";
-}
-
-calibration::CalibrationRecord makeRecord(const Dataset& dataset, const DetectionRun& run,
-                                          const std::vector<int>& index,
-                                          const calibration::Result& result, IntrinsicsMode mode) {
-  calibration::CalibrationRecord r;
-  r.mount = dataset.mount;
-  r.robot_T_camera = result.robot_T_camera;
-  r.robot_T_target = result.robot_T_target;
-  r.camera = result.camera;
-  r.camera.calibrated = true;
-  r.intrinsics_mode = mode;
-  r.rms_px = result.rms_px;
-  r.total = static_cast<int>(dataset.entries.size());
-  r.detected = static_cast<int>(index.size());
-  r.used = result.samples_used;
-  r.outliers = result.outliers;
-  r.robot_sigma_mm = result.robot_sigma_mm;
-  r.robot_sigma_deg = result.robot_sigma_deg;
-  r.camera_sigma_mm = result.camera_sigma_mm;
-  r.camera_sigma_deg = result.camera_sigma_deg;
-  r.camera_covariance = result.camera_covariance;
-  r.target_covariance = result.target_covariance;
-  r.solve_seconds = result.solve_seconds;
-  r.iterations = result.iterations;
-  std::error_code ec;
-  const fs::path absolute = fs::weakly_canonical(fs::absolute(dataset.directory), ec);
-  r.dataset = ec ? dataset.directory.string() : absolute.string();
-
-  std::vector<int> sample_of_entry(dataset.entries.size(), -1);
-  for (std::size_t k = 0; k < index.size(); ++k) sample_of_entry[index[k]] = static_cast<int>(k);
-  for (std::size_t i = 0; i < dataset.entries.size(); ++i) {
-    calibration::SampleRecord s;
-    s.image = dataset.entries[i].image_text;
-    const int k = sample_of_entry[i];
-    if (k < 0) {
-      s.status = calibration::SampleStatus::kRejected;
-      s.reason = failureText(run.detections[i]);
-    } else if (static_cast<std::size_t>(k) < result.samples.size()) {
-      const calibration::SampleReport& rep = result.samples[static_cast<std::size_t>(k)];
-      s.status =
-          rep.outlier ? calibration::SampleStatus::kOutlier : calibration::SampleStatus::kUsed;
-      if (rep.outlier) {
-        s.reason = "robot pose inconsistent with the image (" +
-                   calibration::report::numberText(std::round(rep.pose_error_sigma * 10) / 10) +
-                   " sigma)";
-      }
-      s.rms_px = rep.rms_px;
-      s.max_px = rep.max_px;
-      s.correction_mm = rep.pose_correction_mm;
-      s.correction_deg = rep.pose_correction_deg;
-      s.error_sigma = rep.pose_error_sigma;
-    }
-    r.samples.push_back(std::move(s));
-  }
-  return r;
-}
-
-std::optional<ImageSize> cameraSize(const vision::CameraIntrinsics& c) {
-  return ImageSize{c.width, c.height};
 }
 
 // Fills one checked sample from a detection and a calibration.

@@ -19,6 +19,7 @@ struct Console {
 int runCalibrate(const std::vector<std::string>& args, const Console& console);
 int runVerify(const std::vector<std::string>& args, const Console& console);
 int runImportVisp(const std::vector<std::string>& args, const Console& console);
+int runPlan(const std::vector<std::string>& args, const Console& console);
 
 /// The whole tool: `args` without the program name. Never throws.
 int run(const std::vector<std::string>& args, const Console& console);
@@ -28,5 +29,6 @@ std::string mainUsage();
 std::string calibrateUsage();
 std::string verifyUsage();
 std::string importVispUsage();
+std::string planUsage();
 
 }  // namespace pickcell::cli

@@ -10,8 +10,8 @@ std::string registersUsage() {
   return R"(usage: pickcell registers [--format csv|md] [--config FILE]
 
 Prints the Modbus register map between the PLC and pickcelld (name, address, count, type, access,
-unit, description) followed by the result codes. Addresses are 0-based holding registers
-(4xxxx notation: add 40001).
+unit, description) followed by the result codes, the command codes and the calibration
+verdicts. Addresses are 0-based holding registers (4xxxx notation: add 40001).
 
 options:
   --format F     csv (default) or md (a Markdown table)
@@ -45,6 +45,10 @@ int runRegisters(const std::vector<std::string>& args, const Console& console) {
   cell::writeRegisterMap(console.out, *format, options);
   console.out << "\n";
   cell::writeResultCodes(console.out, *format);
+  console.out << "\n";
+  cell::writeCommandCodes(console.out, *format);
+  console.out << "\n";
+  cell::writeVerdictCodes(console.out, *format);
   return kExitOk;
 }
 

@@ -11,6 +11,7 @@ commands:
   calibrate DATASET     calibrate camera and robot from a dataset directory
   verify DATASET        check a calibration on samples it was not computed from
   import-visp SRC OUT   convert ViSP's hand-eye example data into a dataset directory
+  plan                  plan the robot poses to record for an eye-to-hand calibration
   registers             print the Modbus register map and result codes for the PLC
 
 Run 'pickcell COMMAND --help' for a command's options.
@@ -65,6 +66,37 @@ options:
   --mount M   eye_to_hand or eye_in_hand; default from SRC_DIR's name (eye-to-hand / eye-in-hand)
   --no-copy   refer to the images in SRC_DIR by relative paths instead of copying them
   --force     write into an OUT_DIR that is not empty (files of the same name are replaced)
+)";
+}
+
+std::string planUsage() {
+  return R"(usage: pickcell plan --camera FILE --target FILE --base-T-camera X,Y,Z,ROLL,PITCH,YAW
+                     --flange-T-target X,Y,Z,ROLL,PITCH,YAW --reach XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX
+                     [--count N] [--max-tilt-deg D] [--margin-px PX] [--seed S]
+                     [--format CONVENTION] [--out FILE]
+
+Plans the flange poses (base_T_flange) to record for an eye-to-hand calibration (camera fixed,
+board on the flange) from a rough description of the cell: in every pose the whole board is inside
+the image, at least a quarter of the image's smaller side large, facing the camera, with the flange
+origin inside the reach box. The poses spread over the whole usable depth range along the camera's
+optical axis, tilt about two axes and turn about the board normal, in an order the robot can walk.
+Prints one line per pose to paste into a robot program and a summary; exit code 1 when the cell
+admits too few poses, with what limits it.
+
+options:
+  --camera FILE         camera.yaml (width, height, fx, fy, cx, cy; datasheet values are fine)
+  --target FILE         target.yaml (the board)
+  --base-T-camera P     the camera's pose in the base frame, roughly: mm and deg, R = Rz Ry Rx
+  --flange-T-target P   the board's pose on the flange, roughly
+  --reach B             the box the flange origin may reach, base frame, mm
+  --count N             number of poses (default 30)
+  --max-tilt-deg D      largest angle between the board normal and the optical axis (default 35)
+  --margin-px PX        free image border around the board (default 5 % of the smaller side)
+  --seed S              another seed gives another plan of the same kind (default 1)
+  --format C            pose convention of the list and the CSV: xyz_mm_rpy_deg (default),
+                        xyz_m_rotvec_rad, xyz_mm_quat_wxyz, xyz_m_thetau, xyz_m_quat_xyzw
+  --out FILE            also write the poses as CSV (header index and the convention's columns),
+                        atomically; a plan, not a dataset's poses.csv (it has no image column)
 )";
 }
 

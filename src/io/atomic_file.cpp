@@ -172,4 +172,26 @@ void writeFileAtomically(const fs::path& path, std::string_view content) {
   syncDirectory(dir, where);
 }
 
+void renameDurably(const fs::path& from, const fs::path& to) {
+  const std::string where = from.string() + " -> " + to.string();
+  std::error_code ec;
+  if (fs::exists(to, ec)) cannotWrite(where, "the destination exists");
+  if (::rename(from.c_str(), to.c_str()) != 0) cannotWrite(where, "rename failed: " + errorText());
+  const fs::path from_dir = from.has_parent_path() ? from.parent_path() : fs::path(".");
+  const fs::path to_dir = to.has_parent_path() ? to.parent_path() : fs::path(".");
+  syncDirectory(to_dir, where);
+  if (from_dir != to_dir) syncDirectory(from_dir, where);
+}
+
+void createDirectoriesDurably(const fs::path& directory) {
+  std::error_code ec;
+  if (fs::is_directory(directory, ec)) return;
+  const fs::path parent = directory.has_parent_path() ? directory.parent_path() : fs::path(".");
+  if (parent != directory) createDirectoriesDurably(parent);
+  if (!fs::create_directory(directory, ec) && !fs::is_directory(directory)) {
+    cannotWrite(directory.string(), "cannot create the directory: " + ec.message());
+  }
+  syncDirectory(parent, directory.string());
+}
+
 }  // namespace pickcell::io

@@ -22,6 +22,15 @@ namespace pickcell::io {
 /// says so.
 void writeFileAtomically(const std::filesystem::path& path, std::string_view content);
 
+/// Renames `from` to `to` (a file or a directory; `to` must not exist) and flushes the parent
+/// directories, so the rename survives a power loss. Throws pickcell::InputError naming both;
+/// then nothing was renamed.
+void renameDurably(const std::filesystem::path& from, const std::filesystem::path& to);
+
+/// Creates `directory` and its missing parents, flushing each parent so they survive a power
+/// loss. Does nothing for an existing directory. Throws pickcell::InputError naming it.
+void createDirectoriesDurably(const std::filesystem::path& directory);
+
 /// The name of the temporary files writeFileAtomically uses for `path`, without the six random
 /// characters: `.<name>.tmp-`.
 std::string temporaryNamePrefix(const std::filesystem::path& path);

@@ -25,17 +25,6 @@ std::string poseText(const geometry::Transform& pose, geometry::PoseConvention c
   return text;
 }
 
-int configuredWidth(const DaemonConfig& config, bool height) {
-  switch (config.camera.driver) {
-    case camera::DriverKind::kSim:
-      return height ? config.camera.sim.intrinsics.height : config.camera.sim.intrinsics.width;
-    case camera::DriverKind::kV4l2:
-      return height ? config.camera.v4l2.height : config.camera.v4l2.width;
-    default:
-      return 0;
-  }
-}
-
 }  // namespace
 
 cell::Frame::Status toFrameStatus(camera::GrabStatus status) {
@@ -79,6 +68,10 @@ int CameraFrameSource::height() const {
   return h > 0 ? h : height_;
 }
 
+void CameraFrameSource::setFlangePose(const std::optional<geometry::Transform>& base_T_flange) {
+  camera_.setFlangePose(base_T_flange);
+}
+
 std::string CameraFrameSource::name() const {
   const camera::CameraInfo info = camera_.info();
   return info.device.empty() || info.device == info.driver ? info.driver
@@ -88,9 +81,11 @@ std::string CameraFrameSource::name() const {
 std::string describeOutcome(const cell::CycleOutcome& outcome,
                             geometry::PoseConvention convention) {
   const cell::CycleResult& r = outcome.result;
-  std::string line = "request " + std::to_string(r.response_id) + " job " + std::to_string(r.job) +
-                     ": " + std::string(cell::resultCodeName(r.code));
-  if (r.code == cell::ResultCode::kSuccess) {
+  std::string line = "request " + std::to_string(r.response_id) + " " +
+                     std::string(cell::commandName(static_cast<cell::Command>(r.command))) +
+                     " job " + std::to_string(r.job) + ": " +
+                     std::string(cell::resultCodeName(r.code));
+  if (r.code == cell::ResultCode::kSuccess && r.carries_setpoint) {
     line += " setpoint " + poseText(r.base_T_flange, convention) + " rms " +
             fixed(r.reprojection_rms_px, 3) + " px";
   } else if (!outcome.detail.empty()) {
@@ -111,17 +106,26 @@ CellService::CellService(const DaemonConfig& config, Logger& log, Notifier& noti
       "camera: " + info.driver + " '" + info.device + "'" +
       (info.model.empty() ? "" : " " + info.model) +
       (info.width > 0 ? " " + std::to_string(info.width) + "x" + std::to_string(info.height) : ""));
-  frames_ = std::make_unique<CameraFrameSource>(*camera_, configuredWidth(config, false),
-                                                configuredWidth(config, true));
+  const auto [width, height] = configuredImageSize(config.camera);
+  frames_ = std::make_unique<CameraFrameSource>(*camera_, width, height);
   bank_ = std::make_unique<cell::RegisterBank>(registerMapOptions(config));
   cycle_ = std::make_unique<cell::PickCycle>(pickCycleConfig(config), *frames_);
-  if (!config.calibration) {
-    log_.warning("no calibration configured: every pick answers calibration_missing");
-  }
+  logStartState();
+  store_ = std::make_unique<cell::StateStore>(config.state_directory);
+  cell::CommissioningHooks commissioning_hooks;
+  commissioning_hooks.notice = [this](const std::string& text) { log_.notice(text); };
+  commissioning_hooks.warning = [this](const std::string& text) { log_.warning(text); };
+  commissioning_ = std::make_unique<cell::Commissioning>(
+      config.commissioning, *store_, *cycle_, *frames_, *bank_, config.calibration_source,
+      std::move(commissioning_hooks));
   drivers::ModbusServerConfig server_config = modbusServerConfig(config);
   server_config.log = [this](const std::string& line) { log_.info("modbus: " + line); };
   server_ = std::make_unique<drivers::ModbusServer>(server_config, *bank_);
+  controller_ =
+      std::make_unique<cell::CellController>(*bank_, *commissioning_, controllerHooks());
+}
 
+cell::ControllerHooks CellService::controllerHooks() {
   cell::ControllerHooks hooks;
   hooks.watchdog = [this] { notifier_.watchdog(); };
   hooks.status = [this](cell::CellState state, const std::string& text) {
@@ -136,7 +140,29 @@ CellService::CellService(const DaemonConfig& config, Logger& log, Notifier& noti
         std::max(std::chrono::milliseconds(1),
                  std::chrono::duration_cast<std::chrono::milliseconds>(*timeout / 4));
   }
-  controller_ = std::make_unique<cell::CellController>(*bank_, *cycle_, std::move(hooks));
+  return hooks;
+}
+
+// Where the calibration and the grasps come from, so the journal shows what is in service.
+void CellService::logStartState() {
+  if (!config_.calibration) {
+    log_.warning("no calibration: picks answer calibration_missing until one is accepted");
+  } else {
+    const bool accepted = config_.calibration_source == cell::CalibrationSource::kStateDirectory;
+    log_.notice(std::string(accepted ? "accepted calibration " : "calibration ") +
+                config_.calibration_file->string());
+  }
+  for (const std::uint16_t job : config_.taught_jobs) {
+    log_.notice("job " + std::to_string(job) + ": taught grasp from " +
+                (config_.state_directory / "grasps.yaml").string());
+  }
+  for (const std::uint16_t job : config_.stale_grasps) {
+    log_.warning("grasps.yaml names job " + std::to_string(job) +
+                 ", which is not configured; its grasp is ignored");
+  }
+  log_.info(config_.commissioning ? "commissioning: state directory " +
+                                        config_.state_directory.string()
+                                  : "commissioning: not configured (no commissioning section)");
 }
 
 CellService::~CellService() {
@@ -175,7 +201,8 @@ void CellService::logSimulatedTruth(const cell::CycleOutcome& outcome, bool ok) 
           ? config_.sim_base_T_camera
           : (config_.calibration ? std::optional(config_.calibration->base_T_camera)
                                  : std::nullopt);
-  if (!ok || !truth || !base_T_camera) return;
+  const bool pick = outcome.result.command == static_cast<std::uint16_t>(cell::Command::kLocateAndPick);
+  if (!ok || !pick || !truth || !base_T_camera) return;
   for (const auto& job : config_.jobs) {
     if (job.id != outcome.result.job) continue;
     const geometry::Transform base_T_flange =

@@ -15,6 +15,8 @@
 #include "service/notify.hpp"
 #include "camera/camera.hpp"
 #include "cell/cell_controller.hpp"
+#include "cell/commissioning.hpp"
+#include "cell/state_store.hpp"
 #include "cell/pick_cycle.hpp"
 #include "cell/register_bank.hpp"
 #include "modbus/modbus_server.hpp"
@@ -32,6 +34,7 @@ class CameraFrameSource : public cell::FrameSource {
   int width() const override;
   int height() const override;
   std::string name() const override;
+  void setFlangePose(const std::optional<geometry::Transform>& base_T_flange) override;
 
   /// Counter of the last successful frame (camera::GrabResult::frame_counter), 0 before one.
   std::uint64_t lastFrameCounter() const { return last_counter_; }
@@ -66,10 +69,13 @@ class CellService {
 
   std::uint16_t port() const { return server_->port(); }
   cell::RegisterBank& bank() { return *bank_; }
+  cell::Commissioning& commissioning() { return *commissioning_; }
 
  private:
   void onCycleDone(const cell::CycleOutcome& outcome);
   void logSimulatedTruth(const cell::CycleOutcome& outcome, bool ok);
+  void logStartState();
+  cell::ControllerHooks controllerHooks();
 
   const DaemonConfig& config_;
   Logger& log_;
@@ -79,6 +85,8 @@ class CellService {
   std::unique_ptr<cell::RegisterBank> bank_;
   std::unique_ptr<drivers::ModbusServer> server_;
   std::unique_ptr<cell::PickCycle> cycle_;
+  std::unique_ptr<cell::StateStore> store_;
+  std::unique_ptr<cell::Commissioning> commissioning_;  // the controller's request handler
   std::unique_ptr<cell::CellController> controller_;
   bool stopped_ = false;
 };

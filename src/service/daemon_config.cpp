@@ -9,6 +9,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include "calibration/calibration_file.hpp"
+#include "cell/state_store.hpp"
+#include "service/commissioning_config.hpp"
 #include "cell/pick_chain.hpp"
 #include "cell/workspace.hpp"
 #include "io/errors.hpp"
@@ -23,10 +25,6 @@ namespace fs = std::filesystem;
 using io::yaml_read::MapReader;
 using io::yaml_read::numberText;
 
-fs::path resolve(const fs::path& base, const std::string& text) {
-  const fs::path p(text);
-  return p.is_absolute() || base.empty() ? p : base / p;
-}
 
 int intIn(const MapReader& map, std::string_view key, int fallback, int lo, int hi) {
   const int v = map.optionalInteger(key).value_or(fallback);
@@ -165,13 +163,23 @@ cell::CellCalibration readCalibration(const MapReader& map, const fs::path& path
                                 "' is an eye_in_hand calibration; the cell needs eye_to_hand "
                                 "(fixed camera, base_T_camera)");
   }
-  cell::CellCalibration c;
-  c.camera = record.camera;
-  c.base_T_camera = record.robot_T_camera;
-  return c;
+  return cell::cellCalibration(record, path.string());
 }
 
 }  // namespace
+
+std::pair<int, int> configuredImageSize(const camera::CameraConfig& camera) {
+  if (camera.driver == camera::DriverKind::kSim) {
+    return {camera.sim.intrinsics.width, camera.sim.intrinsics.height};
+  }
+  if (camera.driver == camera::DriverKind::kV4l2) return {camera.v4l2.width, camera.v4l2.height};
+  return {0, 0};
+}
+
+fs::path resolve(const fs::path& base, const std::string& text) {
+  const fs::path p(text);
+  return p.is_absolute() || base.empty() ? p : base / p;
+}
 
 std::string_view logLevelName(LogLevel level) {
   switch (level) {
@@ -192,7 +200,8 @@ std::string_view logLevelName(LogLevel level) {
 DaemonConfig parseDaemonConfig(const YAML::Node& root, const std::string& file,
                                const fs::path& base_dir) {
   const MapReader map(root, file, "");
-  map.allowOnly({"camera", "calibration", "modbus", "jobs", "workspace", "cycle", "log"});
+  map.allowOnly({"camera", "calibration", "modbus", "jobs", "workspace", "cycle", "log",
+                 "state_directory", "commissioning"});
   DaemonConfig config;
   config.file = file;
   if (!map.has("camera"))
@@ -208,6 +217,10 @@ DaemonConfig parseDaemonConfig(const YAML::Node& root, const std::string& file,
   if (map.has("calibration")) {
     config.calibration_file = resolve(base_dir, map.text("calibration"));
     config.calibration = readCalibration(map, *config.calibration_file);
+    config.calibration_source = cell::CalibrationSource::kConfiguration;
+  }
+  if (map.has("state_directory")) {
+    config.state_directory = resolve(base_dir, map.text("state_directory"));
   }
   if (map.has("modbus")) config.modbus = parseModbus(map.map("modbus"));
 
@@ -228,20 +241,24 @@ DaemonConfig parseDaemonConfig(const YAML::Node& root, const std::string& file,
   if (map.has("workspace")) config.workspace = parseWorkspace(map.map("workspace"));
   if (map.has("cycle")) config.cycle = parseCycle(map.map("cycle"));
   if (map.has("log")) config.log_level = parseLog(map.map("log"));
+  const auto [width, height] = configuredImageSize(config.camera);
+  if (map.has("commissioning")) {
+    config.commissioning =
+        parseCommissioning(map.map("commissioning"), base_dir, width, height, config.workspace);
+  }
+  applyStateDirectory(config);
 
   // The calibration must be of this camera's image size, or every pixel would be misread.
   if (config.calibration) {
     const auto& cam = config.calibration->camera;
-    int width = 0;
-    int height = 0;
-    if (config.camera.driver == camera::DriverKind::kSim) {
-      width = config.camera.sim.intrinsics.width;
-      height = config.camera.sim.intrinsics.height;
-    } else if (config.camera.driver == camera::DriverKind::kV4l2) {
-      width = config.camera.v4l2.width;
-      height = config.camera.v4l2.height;
-    }
     if (width > 0 && (width != cam.width || height != cam.height)) {
+      if (config.calibration_source == cell::CalibrationSource::kStateDirectory) {
+        throw InputError(config.calibration_file->string(), 0, "camera",
+                         "the accepted calibration is for " + std::to_string(cam.width) + "x" +
+                             std::to_string(cam.height) + " images, but the camera delivers " +
+                             std::to_string(width) + "x" + std::to_string(height) +
+                             "; roll back or remove it");
+      }
       map.fail("calibration", "is for " + std::to_string(cam.width) + "x" +
                                   std::to_string(cam.height) + " images, but the camera delivers " +
                                   std::to_string(width) + "x" + std::to_string(height));

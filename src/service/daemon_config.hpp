@@ -14,9 +14,11 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "camera/camera_config.hpp"
+#include "cell/commissioning.hpp"
 #include "cell/pick_cycle.hpp"
 #include "cell/register_map.hpp"
 #include "cell/word_codec.hpp"
@@ -61,9 +63,20 @@ struct DaemonConfig {
   std::filesystem::path file;   ///< the configuration file read (absolute)
   camera::CameraConfig camera;  ///< `camera:` (required), see README.md, "Cameras"
   /// `calibration:` path of the file `pickcell calibrate` writes, relative to the configuration
-  /// file's directory. Absent: no calibration, every pick answers calibration_missing.
+  /// file's directory. Absent: no calibration, every pick answers calibration_missing. An
+  /// accepted calibration in the state directory takes precedence (calibration_file is then
+  /// that file).
   std::optional<std::filesystem::path> calibration_file;
   std::optional<cell::CellCalibration> calibration;  ///< read from calibration_file
+  cell::CalibrationSource calibration_source = cell::CalibrationSource::kNone;
+  /// `state_directory:` where commissioning keeps its files (the unit's StateDirectory); relative
+  /// to the configuration file's directory. Nothing is written there without commissioning.
+  std::filesystem::path state_directory = "/var/lib/pickcell";
+  /// `commissioning:` the board on the flange, the lens, limits, the pose plan; absent: the
+  /// commissioning commands answer not_configured (accept, rollback and teach_grasp still work).
+  std::optional<cell::CommissioningConfig> commissioning;
+  std::vector<std::uint16_t> taught_jobs;   ///< jobs whose grasp comes from the state directory
+  std::vector<std::uint16_t> stale_grasps;  ///< taught grasps of jobs no longer configured
   ModbusSettings modbus;
   std::vector<cell::Job> jobs;  ///< `jobs:` (required, at least one, unique ids)
   cell::Workspace workspace;    ///< `workspace:`
@@ -81,6 +94,12 @@ DaemonConfig parseDaemonConfig(const YAML::Node& root, const std::string& file,
 
 /// Reads and validates a configuration file. Throws pickcell::InputError.
 DaemonConfig loadDaemonConfig(const std::filesystem::path& path);
+
+/// A path from the configuration: absolute as it is, else relative to `base` (its directory).
+std::filesystem::path resolve(const std::filesystem::path& base, const std::string& text);
+
+/// The image size the camera is configured for (sim, v4l2); {0, 0} when only a grab tells.
+std::pair<int, int> configuredImageSize(const camera::CameraConfig& camera);
 
 /// The pieces for the components.
 cell::RegisterMapOptions registerMapOptions(const DaemonConfig& config);

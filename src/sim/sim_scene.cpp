@@ -1,5 +1,6 @@
 #include "sim/sim_scene.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -28,6 +29,37 @@ void checkPoses(const std::vector<geometry::Transform>& camera_T_targets) {
   }
 }
 
+void checkRenderable(const vision::TargetSpec& target, const std::string& key) {
+  if (target.pointCount() <= 0) {
+    throw InputError("", 0, key, "target has no features (rows/cols missing)");
+  }
+  if (target.type == vision::TargetType::kAprilTag) {
+    throw InputError("", 0, key,
+                     "apriltag targets cannot be rendered; use a circle grid or chessboard");
+  }
+}
+
+bool nonNegative(double value) {
+  return std::isfinite(value) && value >= 0;
+}
+
+void checkFlangeTarget(const SimSceneConfig& config) {
+  if (!config.flange_target) return;
+  const SimFlangeTarget& flange = *config.flange_target;
+  if (!config.base_T_camera) {
+    throw InputError("", 0, "sim.base_T_camera",
+                     "is required with flange_target (the board is placed in the base frame)");
+  }
+  checkRenderable(flange.target, "sim.flange_target.target");
+  if (!nonNegative(flange.robot_noise.mm) || !nonNegative(flange.robot_noise.deg)) {
+    throw InputError("", 0, "sim.flange_target.robot_noise", "sigmas must be >= 0");
+  }
+  const SimGrossOutliers& outliers = flange.gross_outliers;
+  if (outliers.every < 0 || !nonNegative(outliers.mm) || !nonNegative(outliers.deg)) {
+    throw InputError("", 0, "sim.flange_target.gross_outliers", "every, mm and deg must be >= 0");
+  }
+}
+
 // The checks in the order the sim camera has always made them, so the first problem is reported.
 void checkConfig(const SimSceneConfig& config) {
   checkIntrinsics(config.intrinsics);
@@ -38,15 +70,34 @@ void checkConfig(const SimSceneConfig& config) {
   if (config.jitter.translation_mm < 0 || config.jitter.rotation_deg < 0) {
     throw InputError("", 0, "sim.jitter", "amplitudes must be >= 0");
   }
-  if (config.target.type == vision::TargetType::kAprilTag) {
-    throw InputError("", 0, "sim.target",
-                     "apriltag targets cannot be rendered; use a circle grid or chessboard");
-  }
+  checkRenderable(config.target, "sim.target");
+  checkFlangeTarget(config);
+}
+
+// The flange frames' generator: their own seed, or one derived from the scene's (SplitMix64
+// step) so that the two sequences differ.
+std::uint64_t flangeSeed(const SimSceneConfig& config) {
+  if (config.flange_target && config.flange_target->seed) return *config.flange_target->seed;
+  std::uint64_t z = config.seed + 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+// A unit vector in a uniformly random direction.
+geometry::Vector3 randomDirection(std::mt19937_64& rng) {
+  std::normal_distribution<double> normal(0.0, 1.0);
+  geometry::Vector3 v;
+  do {
+    for (int i = 0; i < 3; ++i) v[i] = normal(rng);  // in turn: argument order is unspecified
+  } while (v.norm() < 1e-12);
+  return v.normalized();
 }
 
 }  // namespace
 
-SimScene::SimScene(SimSceneConfig config) : config_(std::move(config)), rng_(config_.seed) {
+SimScene::SimScene(SimSceneConfig config)
+    : config_(std::move(config)), rng_(config_.seed), flange_rng_(flangeSeed(config_)) {
   checkConfig(config_);
   try {
     rays_ = std::make_unique<PixelRayGrid>(config_.intrinsics);
@@ -78,6 +129,41 @@ SimFrame SimScene::next() {
   ++next_pose_;
   frame.camera_T_target = jittered(config_.camera_T_targets[frame.pose_index]);
   frame.image = renderTarget(*rays_, config_.target, frame.camera_T_target, config_.render, rng_);
+  return frame;
+}
+
+geometry::Transform SimScene::robotError(std::size_t flange_frame) {
+  const SimFlangeTarget& flange = *config_.flange_target;
+  const SimGrossOutliers& outliers = flange.gross_outliers;
+  if (outliers.every > 0 && (flange_frame + 1) % static_cast<std::size_t>(outliers.every) == 0) {
+    const geometry::Vector3 translation = outliers.mm * randomDirection(flange_rng_);
+    const geometry::Vector3 rotation =
+        geometry::degToRad(outliers.deg) * randomDirection(flange_rng_);
+    return geometry::makeTransform(geometry::fromRotationVector(rotation), translation);
+  }
+  const SimRobotNoise& noise = flange.robot_noise;
+  if (noise.mm <= 0 && noise.deg <= 0) return geometry::Transform::Identity();
+  // All six drawn even for a zero sigma so each axis keeps its random sequence per seed.
+  std::normal_distribution<double> normal(0.0, 1.0);
+  geometry::Vector3 translation;
+  geometry::Vector3 rotation;
+  for (int i = 0; i < 3; ++i) translation[i] = noise.mm * normal(flange_rng_);
+  for (int i = 0; i < 3; ++i) rotation[i] = geometry::degToRad(noise.deg) * normal(flange_rng_);
+  return geometry::makeTransform(geometry::fromRotationVector(rotation), translation);
+}
+
+SimFrame SimScene::nextFlange(const geometry::Transform& base_T_flange_recorded) {
+  if (!config_.flange_target) {
+    throw std::logic_error("sim scene: no flange_target configured, no board on the flange");
+  }
+  const SimFlangeTarget& flange = *config_.flange_target;
+  SimFrame frame;
+  frame.pose_index = flange_frames_++;
+  const geometry::Transform base_T_flange = base_T_flange_recorded * robotError(frame.pose_index);
+  frame.base_T_flange = base_T_flange;
+  frame.camera_T_target = config_.base_T_camera->inverse() * base_T_flange * flange.flange_T_target;
+  frame.image =
+      renderTarget(*rays_, flange.target, frame.camera_T_target, config_.render, flange_rng_);
   return frame;
 }
 

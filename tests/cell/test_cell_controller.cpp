@@ -353,7 +353,7 @@ TEST_F(CellControllerTest, CameraMissingAtStartBootsIntoFault) {
   EXPECT_TRUE(waitUntil([&] { return plc.state() == CellState::kReady; }, kAnswerTimeout));
 }
 
-TEST_F(CellControllerTest, WithoutCalibrationEveryRequestIsAnsweredAndHeartbeatRuns) {
+TEST_F(CellControllerTest, WithoutCalibrationPicksAreAnsweredWithoutGrabbingAndHeartbeatRuns) {
   PickCycleConfig config = cycleConfig(*scene_);
   config.calibration.reset();
   startController(config);
@@ -370,7 +370,8 @@ TEST_F(CellControllerTest, WithoutCalibrationEveryRequestIsAnsweredAndHeartbeatR
   EXPECT_EQ(Plc::code(*block), ResultCode::kUnknownJob);
   EXPECT_EQ(plc.state(), CellState::kFault);
   EXPECT_EQ(plc.read(reg::kFaultCode), static_cast<std::uint16_t>(ResultCode::kCalibrationMissing));
-  EXPECT_EQ(frames.grabs(), 0);
+  // The start probe grabs once (commissioning needs the camera); the picks never grab.
+  EXPECT_EQ(frames.grabs(), 1);
   EXPECT_TRUE(waitUntil([&] { return heartbeat() != h0; }, milliseconds(1000)));
 }
 

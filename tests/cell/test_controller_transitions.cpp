@@ -47,6 +47,7 @@ const std::vector<Row> kTable = {
     {S::kBooting, E::kRequestAccepted,    S::kBooting,       kNone},
     {S::kBooting, E::kCycleSucceeded,     S::kBooting,       kNone},
     {S::kBooting, E::kCycleFailed,        S::kBooting,       kNone},
+    {S::kBooting, E::kCycleDoneUncalibrated, S::kBooting, kNone},
     {S::kBooting, E::kCameraLost,         S::kBooting,       kNone},
     {S::kBooting, E::kHeartbeatDue,       S::kBooting,       kTick},
     {S::kBooting, E::kWatchdogDue,        S::kBooting,       kWatchdog},
@@ -62,6 +63,7 @@ const std::vector<Row> kTable = {
     {S::kReady, E::kRequestAccepted,      S::kBusy,          {A::kRunCycle}},
     {S::kReady, E::kCycleSucceeded,       S::kReady,         kNone},
     {S::kReady, E::kCycleFailed,          S::kReady,         kNone},
+    {S::kReady, E::kCycleDoneUncalibrated, S::kReady, kNone},
     {S::kReady, E::kCameraLost,           S::kReady,         kNone},
     {S::kReady, E::kHeartbeatDue,         S::kReady,         kTick},
     {S::kReady, E::kWatchdogDue,          S::kReady,         kWatchdog},
@@ -75,8 +77,12 @@ const std::vector<Row> kTable = {
     {S::kBusy, E::kProbeDue,              S::kBusy,          kNone},
     {S::kBusy, E::kRequestArrived,        S::kBusy,          kNone},  // kBusy when the cycle ends
     {S::kBusy, E::kRequestAccepted,       S::kBusy,          kNone},
-    {S::kBusy, E::kCycleSucceeded,        S::kReady,         {A::kPublishResult, A::kAnswerBusy}},
-    {S::kBusy, E::kCycleFailed,           S::kReady,         {A::kPublishResult, A::kAnswerBusy}},
+    {S::kBusy, E::kCycleSucceeded,        S::kReady,
+     {A::kPublishResult, A::kAnswerBusy, A::kReportStatus}},
+    {S::kBusy, E::kCycleFailed,           S::kReady,
+     {A::kPublishResult, A::kAnswerBusy, A::kReportStatus}},
+    {S::kBusy, E::kCycleDoneUncalibrated, S::kNoCalibration,
+     {A::kPublishResult, A::kAnswerBusy, A::kReportStatus}},
     {S::kBusy, E::kCameraLost,            S::kCameraFault,
      {A::kPublishFaultCode, A::kPublishResult, A::kAnswerBusy, A::kPublishState,
       A::kScheduleProbe, A::kReportStatus}},
@@ -86,7 +92,7 @@ const std::vector<Row> kTable = {
 
     {S::kCameraFault, E::kStart,              S::kCameraFault, kNone},
     {S::kCameraFault, E::kBootDone,           S::kCameraFault, kNone},
-    {S::kCameraFault, E::kCalibrationMissing, S::kCameraFault, kNone},
+    {S::kCameraFault, E::kCalibrationMissing, S::kNoCalibration, kEnter},
     {S::kCameraFault, E::kProbeOk,            S::kReady,       kEnter},
     {S::kCameraFault, E::kProbeFailed,        S::kCameraFault, {A::kScheduleProbe}},
     {S::kCameraFault, E::kProbeDue,           S::kCameraFault, {A::kProbeCamera}},
@@ -94,6 +100,7 @@ const std::vector<Row> kTable = {
     {S::kCameraFault, E::kRequestAccepted,    S::kCameraFault, kNone},
     {S::kCameraFault, E::kCycleSucceeded,     S::kCameraFault, kNone},
     {S::kCameraFault, E::kCycleFailed,        S::kCameraFault, kNone},
+    {S::kCameraFault, E::kCycleDoneUncalibrated, S::kCameraFault, kNone},
     {S::kCameraFault, E::kCameraLost,         S::kCameraFault, kNone},
     {S::kCameraFault, E::kHeartbeatDue,       S::kCameraFault, kTick},
     {S::kCameraFault, E::kWatchdogDue,        S::kCameraFault, kWatchdog},
@@ -105,10 +112,11 @@ const std::vector<Row> kTable = {
     {S::kNoCalibration, E::kProbeOk,            S::kNoCalibration, kNone},
     {S::kNoCalibration, E::kProbeFailed,        S::kNoCalibration, kNone},
     {S::kNoCalibration, E::kProbeDue,           S::kNoCalibration, kNone},
-    {S::kNoCalibration, E::kRequestArrived,     S::kNoCalibration, {A::kAnswerUncalibrated}},
-    {S::kNoCalibration, E::kRequestAccepted,    S::kNoCalibration, kNone},
+    {S::kNoCalibration, E::kRequestArrived,     S::kNoCalibration, {A::kBeginRequest}},
+    {S::kNoCalibration, E::kRequestAccepted,    S::kBusy,          {A::kRunCycle}},
     {S::kNoCalibration, E::kCycleSucceeded,     S::kNoCalibration, kNone},
     {S::kNoCalibration, E::kCycleFailed,        S::kNoCalibration, kNone},
+    {S::kNoCalibration, E::kCycleDoneUncalibrated, S::kNoCalibration, kNone},
     {S::kNoCalibration, E::kCameraLost,         S::kNoCalibration, kNone},
     {S::kNoCalibration, E::kHeartbeatDue,       S::kNoCalibration, kTick},
     {S::kNoCalibration, E::kWatchdogDue,        S::kNoCalibration, kWatchdog},
@@ -124,6 +132,7 @@ const std::vector<Row> kTable = {
     {S::kStopped, E::kRequestAccepted,    S::kStopped, kNone},
     {S::kStopped, E::kCycleSucceeded,     S::kStopped, kNone},
     {S::kStopped, E::kCycleFailed,        S::kStopped, kNone},
+    {S::kStopped, E::kCycleDoneUncalibrated, S::kStopped, kNone},
     {S::kStopped, E::kCameraLost,         S::kStopped, kNone},
     {S::kStopped, E::kHeartbeatDue,       S::kStopped, kNone},
     {S::kStopped, E::kWatchdogDue,        S::kStopped, kNone},
@@ -150,7 +159,7 @@ TEST(ControllerTransitions, EveryStateAndEventHasExactlyOneExpectation) {
   const auto states = allValues<S>();
   const auto events = allValues<E>();
   EXPECT_EQ(states.size(), 6u);
-  EXPECT_EQ(events.size(), 14u);
+  EXPECT_EQ(events.size(), 15u);
   std::map<std::pair<S, E>, int> rows;
   for (const Row& row : kTable) ++rows[{row.state, row.event}];
   for (const S state : states) {
@@ -232,7 +241,7 @@ TEST(ControllerTransitions, PublishedStateOfEveryState) {
 
 TEST(ControllerTransitions, ActionSetsAndNames) {
   const auto actions = allValues<A>();
-  EXPECT_EQ(actions.size(), 14u);
+  EXPECT_EQ(actions.size(), 13u);
   std::set<std::string_view> names;
   for (const A action : actions) {
     EXPECT_TRUE(names.insert(toString(action)).second) << toString(action);

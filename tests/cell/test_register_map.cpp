@@ -79,13 +79,15 @@ TEST(RegisterMap, RegistersDoNotOverlapAndStayInsideTheirBlocks) {
         const bool status = a >= reg::kStatusBase && a < reg::kStatusEnd;
         const bool result = a >= reg::kResultBase && a < reg::kResultEnd;
         const bool request = a >= reg::kRequestBase && a < reg::kRequestEnd;
-        EXPECT_TRUE(status || result || request) << r.name;
+        const bool commission = a >= reg::kCommissionBase && a < reg::kCommissionEnd;
+        EXPECT_TRUE(status || result || request || commission) << r.name;
         EXPECT_EQ(r.access == Access::kReadWrite, request) << r.name;
       }
     }
     // Blocks are contiguous: one FC03 reads a whole block.
     const int total = (reg::kStatusEnd - reg::kStatusBase) + (reg::kResultEnd - reg::kResultBase) +
-                      (reg::kRequestEnd - reg::kRequestBase);
+                      (reg::kRequestEnd - reg::kRequestBase) +
+                      (reg::kCommissionEnd - reg::kCommissionBase);
     EXPECT_EQ(static_cast<int>(used.size()), total);
   }
 }

@@ -38,6 +38,13 @@ TEST(RegistersCommand, PrintsTheMapWithTheConfiguredFormat) {
   EXPECT_NE(md.str().find("setpoint_rx"), std::string::npos) << md.str();
   EXPECT_EQ(md.str().find("setpoint_roll"), std::string::npos);
 
+  // The commissioning block, the command codes and the verdicts follow the map and result codes.
+  for (const char* name : {"calib_sample_count", "next_pose_rx", "capture_sample", "clear_samples",
+                           "insufficient_depth_spread", "verdict_not_ok"}) {
+    EXPECT_NE(md.str().find(name), std::string::npos) << name;
+  }
+  EXPECT_LT(md.str().find("| 2 | capture_sample |"), md.str().find("| 3 | insufficient_depth"));
+
   std::ostringstream bad;
   const Console bad_console{bad, err, false};
   EXPECT_EQ(run({"registers", "--format", "xml"}, bad_console), 2);

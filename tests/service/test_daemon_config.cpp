@@ -36,13 +36,35 @@ std::string calibrationText(const std::string& mount, int width) {
          ", height: 480, fx: 800, fy: 800, cx: 320, cy: 240, calibrated: true}\n";
 }
 
+// Loads `text` as dir/pickcelld.yaml; its state directory is dir/state unless it names one, so no
+// test reads the machine's /var/lib/pickcell.
 DaemonConfig loadText(const TempDir& dir, const std::string& text) {
-  dir.write("pickcelld.yaml", text);
+  const bool has_state = text.find("state_directory:") != std::string::npos;
+  dir.write("pickcelld.yaml", has_state ? text : text + "state_directory: state\n");
   return loadDaemonConfig(dir / "pickcelld.yaml");
 }
 
+// The shipped simulated cell with its state directory in `dir` (the shipped one is shared by
+// whoever ran the demo, and an accepted calibration there takes precedence).
+DaemonConfig loadShippedSimCell(const TempDir& dir) {
+  for (const char* name : {"sim-calibration.yaml", "work-target.yaml", "flange-board.yaml"}) {
+    fs::copy_file(kConfigDir / name, dir / name, fs::copy_options::overwrite_existing);
+  }
+  std::ifstream in(kConfigDir / "pickcelld.yaml");
+  std::stringstream text;
+  text << in.rdbuf();
+  return loadText(dir, std::regex_replace(text.str(), std::regex("state_directory: .*"),
+                                          "state_directory: state"));
+}
+
 TEST(DaemonConfig, ShippedSimulatedCellLoadsAndIsConsistent) {
-  const DaemonConfig c = loadDaemonConfig(kConfigDir / "pickcelld.yaml");
+  TempDir dir;
+  const DaemonConfig c = loadShippedSimCell(dir);
+  EXPECT_EQ(c.calibration_source, cell::CalibrationSource::kConfiguration);
+  ASSERT_TRUE(c.commissioning.has_value());
+  ASSERT_TRUE(c.commissioning->plan.has_value());
+  EXPECT_EQ(c.commissioning->plan->count, 60);
+  EXPECT_EQ(c.state_directory, dir / "state");
   EXPECT_EQ(c.camera.driver, camera::DriverKind::kSim);
   ASSERT_TRUE(c.calibration.has_value());
   ASSERT_TRUE(c.sim_base_T_camera.has_value());
@@ -238,7 +260,31 @@ INSTANTIATE_TEST_SUITE_P(
                 "cycle.max_reprojection_rms_px", "> 0"},
         BadCase{"grab_timeout", "", "cycle: {grab_timeout_ms: 0}\n", "cycle.grab_timeout_ms",
                 "1..60000"},
-        BadCase{"log_level", "", "log: {level: loud}\n", "log.level", "expected error"}),
+        BadCase{"log_level", "", "log: {level: loud}\n", "log.level", "expected error"},
+        BadCase{"commissioning_no_board", "", "commissioning: {camera: {width: 640}}\n",
+                "commissioning.target", "exactly one"},
+        BadCase{"commissioning_no_lens", "",
+                "commissioning: {target: {type: chessboard, rows: 6, cols: 9, spacing_mm: 20}}\n",
+                "commissioning.camera", "exactly one"},
+        BadCase{"commissioning_lens_size", "",
+                "commissioning: {target: {type: chessboard, rows: 6, cols: 9, spacing_mm: 20}, "
+                "camera: {width: 1280, height: 480, fx: 800, fy: 800, cx: 640, cy: 240, calibrated: false}}\n",
+                "commissioning.camera", "camera delivers 640x480"},
+        BadCase{"commissioning_min_samples", "",
+                "commissioning: {target: {type: chessboard, rows: 6, cols: 9, spacing_mm: 20}, "
+                "camera: {width: 640, height: 480, fx: 800, fy: 800, cx: 320, cy: 240, calibrated: false}, "
+                "min_samples: 2}\n",
+                "commissioning.min_samples", "3..10000"},
+        BadCase{"commissioning_plan_camera", "",
+                "commissioning: {target: {type: chessboard, rows: 6, cols: 9, spacing_mm: 20}, "
+                "camera: {width: 640, height: 480, fx: 800, fy: 800, cx: 320, cy: 240, calibrated: false}, "
+                "plan: {flange_T_target: {x: 0}}}\n",
+                "commissioning.plan.base_T_camera", "is missing"},
+        BadCase{"commissioning_unknown_key", "",
+                "commissioning: {target: {type: chessboard, rows: 6, cols: 9, spacing_mm: 20}, "
+                "camera: {width: 640, height: 480, fx: 800, fy: 800, cx: 320, cy: 240, calibrated: false}, "
+                "drift_mm: 1}\n",
+                "commissioning.drift_mm", "not a known key"}),
     [](const ::testing::TestParamInfo<BadCase>& param) { return std::string(param.param.name); });
 
 TEST(DaemonConfig, DuplicateJobIdIsRefused) {
@@ -265,6 +311,38 @@ TEST(DaemonConfig, MissingOrBrokenFileIsAnInputError) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("not valid YAML"), std::string::npos) << e.what();
+  }
+}
+
+// An accepted calibration and taught grasps in the state directory win over the configuration;
+// a grasp of a job that is no longer configured is set aside, not fatal.
+TEST(DaemonConfig, StateDirectoryOverridesCalibrationAndGrasps) {
+  TempDir dir;
+  dir.write("config_calibration.yaml", calibrationText("eye_to_hand", 640));
+  std::string accepted = calibrationText("eye_to_hand", 640);
+  accepted = std::regex_replace(accepted, std::regex("x: 10, y: 20, z: 700"), "x: 11, y: 22, z: 701");
+  fs::create_directories(dir / "state");
+  dir.write("state/calibration.yaml", accepted);
+  dir.write("state/grasps.yaml",
+            "grasps:\n  - {job: 1, work_T_flange: {x: 1, y: 2, z: -90}}\n"
+            "  - {job: 7, work_T_flange: {x: 0, y: 0, z: 0}}\n");
+  const DaemonConfig c =
+      loadText(dir, minimalConfig() + "calibration: config_calibration.yaml\n");
+  ASSERT_TRUE(c.calibration.has_value());
+  EXPECT_EQ(c.calibration_source, cell::CalibrationSource::kStateDirectory);
+  EXPECT_NEAR(c.calibration->base_T_camera.translation().x(), 11, 1e-9);
+  EXPECT_EQ(*c.calibration_file, dir / "state" / "calibration.yaml");
+  EXPECT_NEAR(c.jobs[0].work_T_flange.translation().z(), -90, 1e-9);
+  EXPECT_EQ(c.taught_jobs, std::vector<std::uint16_t>{1});
+  EXPECT_EQ(c.stale_grasps, std::vector<std::uint16_t>{7});
+
+  // A broken state file stops the start, naming it.
+  dir.write("state/grasps.yaml", "grasps:\n  - {job: 1, work_T_flange: {x: 1, q: 2}}\n");
+  try {
+    loadText(dir, minimalConfig());
+    FAIL() << "a broken grasps.yaml was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("grasps.yaml"), std::string::npos) << e.what();
   }
 }
 

@@ -199,7 +199,9 @@ inline PickCycleConfig cycleConfig(const Scene& scene) {
   job.target = scene.target;
   job.work_T_flange = scene.work_T_flange;
   config.jobs.push_back(job);
-  config.calibration = CellCalibration{scene.camera, scene.base_T_camera};
+  config.calibration = CellCalibration{};
+  config.calibration->camera = scene.camera;
+  config.calibration->base_T_camera = scene.base_T_camera;
   config.grab_timeout = milliseconds(500);
   return config;
 }

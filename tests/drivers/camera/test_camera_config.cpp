@@ -1,4 +1,7 @@
 #include <fstream>
+#include <optional>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
@@ -118,6 +121,125 @@ TEST(CameraConfig, MistakesNameTheKeyAndWhatWasExpected) {
       std::string("  base_T_camera: {x: 100, y: 0, z: 900, roll: 180}\n").size(), "");
   EXPECT_NE(errorOf(sim_without_camera_pose).find("base_T_camera"), std::string::npos)
       << errorOf(sim_without_camera_pose);
+}
+
+// A sim section with a board on the flange; `flange` replaces the flange_target's keys.
+std::string simWithFlange(const std::string& flange) {
+  return R"(
+driver: sim
+sim:
+  camera: {width: 512, height: 512, fx: 700, fy: 700, cx: 256.5, cy: 250, calibrated: false}
+  target: {type: circles_asymmetric, rows: 4, cols: 5, spacing_mm: 20, diameter_mm: 10}
+  camera_T_target: {x: -80, y: -30, z: 600, roll: 12}
+  base_T_camera: {x: 100, y: 0, z: 900, roll: 180}
+  flange_target:
+)" + flange;
+}
+
+const char* kFlangeKeys = R"(
+    target: {type: circles_asymmetric, rows: 11, cols: 4, spacing_mm: 20, diameter_mm: 12}
+    flange_T_target: {x: 10, y: -20, z: 100, yaw: 90}
+    robot_noise: {mm: 0.05, deg: 0.01}
+    gross_outliers: {every: 17, mm: 5, deg: 1}
+    seed: 7
+)";
+
+TEST(CameraConfig, SimFlangeTargetKeysAreRead) {
+  const CameraConfig c = parse(simWithFlange(kFlangeKeys));
+  ASSERT_TRUE(c.sim.flange_target.has_value());
+  const sim::SimFlangeTarget& flange = *c.sim.flange_target;
+  EXPECT_EQ(flange.target.rows, 11);
+  EXPECT_EQ(flange.target.diameter_mm, 12);
+  EXPECT_TRUE(flange.flange_T_target.isApprox(geometry::fromXyzMmRpyDeg({10, -20, 100, 0, 0, 90})));
+  EXPECT_EQ(flange.robot_noise.mm, 0.05);
+  EXPECT_EQ(flange.robot_noise.deg, 0.01);
+  EXPECT_EQ(flange.gross_outliers.every, 17);
+  EXPECT_EQ(flange.gross_outliers.mm, 5);
+  EXPECT_EQ(flange.gross_outliers.deg, 1);
+  EXPECT_EQ(flange.seed, std::optional<std::uint64_t>(7));
+  ASSERT_TRUE(c.sim.base_T_camera.has_value());
+  EXPECT_TRUE(c.sim.base_T_camera->isApprox(geometry::fromXyzMmRpyDeg({100, 0, 900, 180, 0, 0})));
+  ASSERT_EQ(c.sim.camera_T_targets.size(), 1u);  // the work pose as given, in the camera
+  EXPECT_NEAR(c.sim.camera_T_targets[0].translation().x(), -80, 1e-9);
+
+  // Defaults: a perfect robot, no outliers, the seed derived from the sim seed.
+  const CameraConfig d = parse(simWithFlange(R"(
+    target: {type: circles_asymmetric, rows: 11, cols: 4, spacing_mm: 20, diameter_mm: 12}
+    flange_T_target: {x: 0, y: 0, z: 100}
+)"));
+  EXPECT_EQ(d.sim.flange_target->robot_noise.mm, 0);
+  EXPECT_EQ(d.sim.flange_target->robot_noise.deg, 0);
+  EXPECT_EQ(d.sim.flange_target->gross_outliers.every, 0);
+  EXPECT_FALSE(d.sim.flange_target->seed.has_value());
+  EXPECT_FALSE(parse(kSimYaml).sim.flange_target.has_value());
+}
+
+TEST(CameraConfig, SimFlangeTargetFileIsRelativeToTheConfigurationAndTheCameraShowsIt) {
+  const auto dir = testing::freshTempDir("flange");
+  std::ofstream(dir / "flange_board.yaml")
+      << "type: circles_asymmetric\nrows: 11\ncols: 4\nspacing_mm: 20\ndiameter_mm: 12\n";
+  std::ofstream(dir / "camera.yaml") << simWithFlange(
+      "    target_file: flange_board.yaml\n    flange_T_target: {x: 0, y: 0, z: 100}\n");
+  const CameraConfig c = loadCameraConfigFile(dir / "camera.yaml");
+  ASSERT_TRUE(c.sim.flange_target.has_value());
+  EXPECT_EQ(c.sim.flange_target->target.rows, 11);
+
+  const std::unique_ptr<Camera> camera = makeCamera(c);
+  // The flange 500 mm below the camera, its z axis (and the board's) pointing up at it.
+  camera->setFlangePose(geometry::fromXyzMmRpyDeg({100, 0, 300, 0, 0, 0}));
+  const GrabResult r = camera->grab(std::chrono::milliseconds(100));
+  ASSERT_TRUE(r.ok()) << r.message;
+  ASSERT_TRUE(r.simulated_truth->base_T_flange.has_value());
+  EXPECT_NEAR(r.simulated_truth->camera_T_target.translation().z(), 500, 1e-9);
+}
+
+TEST(CameraConfig, SimFlangeTargetMistakesNameTheKey) {
+  const std::string flange_keys = kFlangeKeys;
+  std::string no_camera_pose = simWithFlange(flange_keys);
+  no_camera_pose.erase(no_camera_pose.find("  base_T_camera"),
+                       std::string("  base_T_camera: {x: 100, y: 0, z: 900, roll: 180}\n").size());
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {no_camera_pose, "'camera.sim.base_T_camera'"},
+      {simWithFlange(flange_keys + "    target_file: board.yaml\n"),
+       "'camera.sim.flange_target.target'"},
+      {simWithFlange(R"(
+    target: {type: circles_asymmetric, rows: 11, cols: 4, spacing_mm: 20, diameter_mm: 12}
+    flange_T_target: {x: 0, y: 0, z: 100}
+    robot_noise: {mm: -0.05}
+)"),
+       "'camera.sim.flange_target.robot_noise.mm'"},
+      {simWithFlange(flange_keys + "    colour: red\n"), "'camera.sim.flange_target.colour'"},
+      {simWithFlange(R"(
+    target: {type: circles_asymmetric, rows: 11, cols: 4, spacing_mm: 20, diameter_mm: 12}
+)"),
+       "'camera.sim.flange_target.flange_T_target'"},
+      {simWithFlange(R"(
+    target: {type: circles_asymmetric, rows: 11, cols: 4, spacing_mm: 20, diameter_mm: 12}
+    flange_T_target: [0, 0, 100]
+)"),
+       "'camera.sim.flange_target.flange_T_target'"},
+      {simWithFlange(R"(
+    target: {type: circles_asymmetric, rows: 11, cols: 4, spacing_mm: 20, diameter_mm: 12}
+    flange_T_target: {x: 0, y: 0, z: 100}
+    gross_outliers: {every: 0, mm: 5}
+)"),
+       "'camera.sim.flange_target.gross_outliers.every'"},
+      {simWithFlange(R"(
+    target: {type: circles_asymmetric, rows: 11, cols: 4, spacing_mm: 20, diameter_mm: 12}
+    flange_T_target: {x: 0, y: 0, z: 100}
+    robot_noise: {mm: 0.05, sigma: 1}
+)"),
+       "'camera.sim.flange_target.robot_noise.sigma'"},
+  };
+  for (const auto& [yaml, key] : cases) {
+    const std::string error = errorOf(yaml);
+    EXPECT_NE(error.find(key), std::string::npos) << "expected " << key << " in: " << error;
+  }
+  // base_T_camera with camera_T_target but no flange target is still a mistake.
+  std::string unused_camera_pose = simWithFlange("");
+  unused_camera_pose.erase(unused_camera_pose.find("  flange_target:"));
+  EXPECT_NE(errorOf(unused_camera_pose).find("is only used with"), std::string::npos)
+      << errorOf(unused_camera_pose);
 }
 
 TEST(CameraConfig, LoadsAFileAndResolvesPathsAgainstIt) {

@@ -1,3 +1,6 @@
+#include <optional>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "camera/reconnecting_camera.hpp"
@@ -122,7 +125,7 @@ TEST(ReconnectingCamera, LossMidRunReopensAndKeepsTheFrameCounterIncreasing) {
 TEST(ReconnectingCamera, PassesTheSimulatedTruthOfEachFrameOn) {
   Harness h;
   const SimulatedTruth truth{
-      1, geometry::makeTransform(geometry::rotZ(0.1), geometry::Vector3(1, 2, 300))};
+      1, geometry::makeTransform(geometry::rotZ(0.1), geometry::Vector3(1, 2, 300)), {}};
   h.script = {ScriptedCamera::simulatedFrame(frame(1), truth), ScriptedCamera::frame(frame(2)),
               ScriptedCamera::disconnected()};
   ReconnectingCamera camera(h.opener(), policy(), h.clock());
@@ -137,6 +140,53 @@ TEST(ReconnectingCamera, PassesTheSimulatedTruthOfEachFrameOn) {
   ASSERT_TRUE(back.ok()) << back.message;
   ASSERT_TRUE(back.simulated_truth.has_value());
   EXPECT_EQ(back.simulated_truth->pose_index, 1u);
+}
+
+// A scripted camera that records the flange poses it is given, in a list the test keeps.
+class FlangeRecordingCamera : public ScriptedCamera {
+ public:
+  using Poses = std::vector<std::optional<geometry::Transform>>;
+  FlangeRecordingCamera(std::vector<Step> steps, Poses* seen)
+      : ScriptedCamera(std::move(steps)), seen_(seen) {}
+  void setFlangePose(const std::optional<geometry::Transform>& base_T_flange) override {
+    seen_->push_back(base_T_flange);
+  }
+
+ private:
+  Poses* seen_;
+};
+
+TEST(ReconnectingCamera, PassesTheFlangePoseOnAndGivesItToAReopenedCamera) {
+  Harness h;
+  FlangeRecordingCamera::Poses seen;
+  int opened = 0;
+  ReconnectingCamera camera(
+      [&]() -> std::unique_ptr<Camera> {
+        ++opened;
+        return std::make_unique<FlangeRecordingCamera>(
+            std::vector{ScriptedCamera::frame(frame(1)), ScriptedCamera::disconnected()}, &seen);
+      },
+      policy(), h.clock());
+  EXPECT_TRUE(seen.empty()) << "nothing to pass on at the first open";
+  const geometry::Transform p =
+      geometry::makeTransform(geometry::rotZ(0.2), geometry::Vector3(1, 2, 3));
+  const geometry::Transform q =
+      geometry::makeTransform(geometry::rotZ(0.4), geometry::Vector3(4, 5, 6));
+  camera.setFlangePose(p);
+  ASSERT_EQ(seen.size(), 1u);
+  EXPECT_TRUE(seen[0]->isApprox(p));
+  EXPECT_TRUE(camera.grab(milliseconds(5)).ok());
+  EXPECT_EQ(camera.grab(milliseconds(5)).status, GrabStatus::kDisconnected);
+  camera.setFlangePose(q);  // while lost: kept for the reopened camera
+  EXPECT_EQ(seen.size(), 1u);
+  h.at(100);
+  EXPECT_TRUE(camera.grab(milliseconds(5)).ok());
+  EXPECT_EQ(opened, 2);
+  ASSERT_EQ(seen.size(), 2u);
+  EXPECT_TRUE(seen[1]->isApprox(q)) << "the reopened camera got the pose before its first grab";
+  camera.setFlangePose(std::nullopt);
+  ASSERT_EQ(seen.size(), 3u);
+  EXPECT_FALSE(seen[2].has_value());
 }
 
 TEST(ReconnectingCamera, ConsecutiveTimeoutsCountAsALoss) {

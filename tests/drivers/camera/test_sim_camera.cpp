@@ -14,7 +14,6 @@ using std::chrono::milliseconds;
 
 TEST(SimCamera, RenderedCirclesAreWhereTheConfiguredPoseProjectsThem) {
   SimCamera camera(testing::testSimConfig());
-  EXPECT_FALSE(camera.lastTruth().has_value());
   const GrabResult r = camera.grab(milliseconds(100));
   ASSERT_TRUE(r.ok()) << r.message;
   ASSERT_EQ(r.image.type(), CV_8UC1);
@@ -27,9 +26,11 @@ TEST(SimCamera, RenderedCirclesAreWhereTheConfiguredPoseProjectsThem) {
   // projected centres (perspective bias and noise); 1 mm of pose error moves them by ~1.2 px.
   EXPECT_LT(error, 0.15);
 
-  ASSERT_TRUE(camera.lastTruth().has_value());
-  EXPECT_EQ(camera.lastTruth()->frame_counter, r.frame_counter);
-  EXPECT_TRUE(camera.lastTruth()->camera_T_target.isApprox(testing::testPose()));
+  ASSERT_TRUE(r.simulated_truth.has_value());
+  EXPECT_EQ(r.frame_counter, 1u);
+  EXPECT_EQ(r.simulated_truth->pose_index, 0u);
+  EXPECT_TRUE(r.simulated_truth->camera_T_target.isApprox(testing::testPose()));
+  EXPECT_FALSE(r.simulated_truth->base_T_flange.has_value()) << "a work frame";
 }
 
 TEST(SimCamera, PoseListCyclesAndTruthFollowsEachFrame) {
@@ -39,7 +40,8 @@ TEST(SimCamera, PoseListCyclesAndTruthFollowsEachFrame) {
   for (int i = 0; i < 4; ++i) {
     const GrabResult r = camera.grab(milliseconds(100));
     ASSERT_TRUE(r.ok());
-    const SimTruth truth = *camera.lastTruth();
+    ASSERT_TRUE(r.simulated_truth.has_value());
+    const SimulatedTruth truth = *r.simulated_truth;
     EXPECT_EQ(truth.pose_index, static_cast<std::size_t>(i % 2));
     EXPECT_TRUE(truth.camera_T_target.isApprox(config.camera_T_targets[i % 2]));
     const double error = testing::worstCentroidError(r.image, config.intrinsics, config.target,
@@ -59,7 +61,7 @@ TEST(SimCamera, JitterMovesTheTargetInItsPlaneWithinTheAmplitudeAndTruthMatchesT
   for (int i = 0; i < 4; ++i) {
     const GrabResult r = camera.grab(milliseconds(100));
     ASSERT_TRUE(r.ok());
-    const geometry::Transform truth = camera.lastTruth()->camera_T_target;
+    const geometry::Transform truth = r.simulated_truth->camera_T_target;
     const geometry::Transform nominal_T_target = nominal.inverse() * truth;
     EXPECT_LE(std::abs(nominal_T_target.translation().x()), 8.0 + 1e-9);
     EXPECT_LE(std::abs(nominal_T_target.translation().y()), 8.0 + 1e-9);
@@ -77,8 +79,7 @@ TEST(SimCamera, JitterMovesTheTargetInItsPlaneWithinTheAmplitudeAndTruthMatchesT
 
   // The same seed replays the same poses.
   SimCamera replay(config);
-  replay.grab(milliseconds(100));
-  EXPECT_TRUE(replay.lastTruth()->camera_T_target.isApprox(seen[0]));
+  EXPECT_TRUE(replay.grab(milliseconds(100)).simulated_truth->camera_T_target.isApprox(seen[0]));
 }
 
 TEST(SimCamera, EveryFrameCarriesItsTruth) {
@@ -91,9 +92,7 @@ TEST(SimCamera, EveryFrameCarriesItsTruth) {
     ASSERT_TRUE(r.ok()) << r.message;
     ASSERT_TRUE(r.simulated_truth.has_value());
     EXPECT_EQ(r.simulated_truth->pose_index, static_cast<std::size_t>(i % 2));
-    // The same truth as lastTruth(), which it supersedes.
-    EXPECT_EQ(camera.lastTruth()->pose_index, r.simulated_truth->pose_index);
-    EXPECT_TRUE(camera.lastTruth()->camera_T_target.isApprox(r.simulated_truth->camera_T_target));
+    EXPECT_EQ(r.frame_counter, static_cast<std::uint64_t>(i + 1));
     EXPECT_LT(testing::worstCentroidError(r.image, config.intrinsics, config.target,
                                           r.simulated_truth->camera_T_target),
               0.15);
@@ -126,7 +125,6 @@ TEST(SimCamera, RenderFailureIsAnErrorStatusWithoutTruth) {
   EXPECT_EQ(r.status, GrabStatus::kError);
   EXPECT_NE(r.message.find("sim render failed"), std::string::npos) << r.message;
   EXPECT_FALSE(r.simulated_truth.has_value());
-  EXPECT_FALSE(camera.lastTruth().has_value());
 }
 
 TEST(SimCamera, BadConfigurationThrowsInputError) {

@@ -1,0 +1,68 @@
+// The background solve of commissioning: calibrates a capture set on its own thread, the way
+// `pickcell calibrate DIR` does (calibration/pipeline.hpp), and judges the result
+// (calibration/verdict.hpp). The cycle thread keeps serving picks meanwhile.
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <functional>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include <Eigen/Core>
+
+#include "calibration/pipeline.hpp"
+#include "calibration/verdict.hpp"
+
+namespace pickcell::cell {
+
+struct SolveJob {
+  std::filesystem::path dataset;  ///< a dataset directory (the capture set)
+  calibration::VerdictLimits limits;
+  Eigen::Vector3d box_min{-1, -1, -1};  ///< the workspace, for the predicted pick error
+  Eigen::Vector3d box_max{1, 1, 1};
+  int threads = 1;
+};
+
+struct SolveOutcome {
+  /// Empty when the dataset loaded and was solved (whatever the verdict); else why not (the
+  /// verdict is then kFailed).
+  std::string error;
+  calibration::DatasetSolve solve;
+  calibration::Judgement judgement;
+  double seconds = 0;  ///< wall-clock time of the whole job
+};
+
+class SolveWorker {
+ public:
+  /// `on_done` is called on the worker thread once the outcome can be taken.
+  explicit SolveWorker(std::function<void()> on_done) : on_done_(std::move(on_done)) {}
+  SolveWorker(const SolveWorker&) = delete;
+  SolveWorker& operator=(const SolveWorker&) = delete;
+  ~SolveWorker();  ///< waits for a running job
+
+  /// Starts `job`, first waiting for a previous one to return from on_done (the caller knows from
+  /// on_done that it has finished). Call from one thread at a time, never from on_done, and not
+  /// while holding a lock that on_done takes.
+  void start(SolveJob job);
+  bool running() const { return running_.load(); }
+  /// The finished job's outcome, once; nullopt while running or when already taken.
+  std::optional<SolveOutcome> take();
+
+ private:
+  void runJob(const SolveJob& job);
+
+  std::function<void()> on_done_;
+  std::atomic<bool> running_{false};
+  std::mutex mutex_;
+  std::optional<SolveOutcome> outcome_;
+  std::thread thread_;
+};
+
+/// The job itself, on the calling thread (what the worker runs; also for tests and benchmarks).
+/// Never throws: a dataset that cannot be read gives `error` and verdict kFailed.
+SolveOutcome runSolve(const SolveJob& job);
+
+}  // namespace pickcell::cell

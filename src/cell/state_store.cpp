@@ -1,0 +1,117 @@
+#include "cell/state_store.hpp"
+
+#include <fstream>
+#include <sstream>
+
+#include "calibration/report.hpp"
+#include "io/atomic_file.hpp"
+#include "io/errors.hpp"
+#include "io/yaml_read.hpp"
+#include "io/yaml_write.hpp"
+
+namespace pickcell::cell {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool fileExists(const fs::path& path) {
+  std::error_code ec;
+  return fs::exists(path, ec);
+}
+
+std::string readBytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path.string(), 0, "", "cannot be read");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+}  // namespace
+
+CellCalibration cellCalibration(const calibration::CalibrationRecord& record,
+                                const std::string& file) {
+  if (record.mount != calibration::Mount::kEyeToHand) {
+    throw InputError(file, 0, "mount",
+                     "is eye_in_hand; the cell needs an eye_to_hand calibration (fixed camera, "
+                     "base_T_camera)");
+  }
+  CellCalibration c;
+  c.camera = record.camera;
+  c.base_T_camera = record.robot_T_camera;
+  c.flange_T_target = record.robot_T_target;
+  // The file keeps sqrt(trace) sigmas; the per-axis ones exist only right after a solve.
+  const auto& cov = record.camera_covariance;
+  c.sigma_mm = cov.available ? cov.sigma.head<3>().maxCoeff() : record.camera_sigma_mm;
+  c.sigma_deg = cov.available ? cov.sigma.tail<3>().maxCoeff() : record.camera_sigma_deg;
+  c.file = file;
+  return c;
+}
+
+std::optional<calibration::CalibrationRecord> StateStore::readActive() const {
+  if (!fileExists(activeFile())) return std::nullopt;
+  calibration::CalibrationRecord record = calibration::readCalibrationFile(activeFile());
+  cellCalibration(record, activeFile().string());  // refuses eye-in-hand
+  return record;
+}
+
+bool StateStore::hasPrevious() const {
+  return fileExists(previousFile());
+}
+
+void StateStore::accept(const calibration::CalibrationRecord& record) {
+  io::createDirectoriesDurably(directory_);
+  // Previous first: a crash after it leaves the old calibration active and also as previous.
+  if (fileExists(activeFile())) io::writeFileAtomically(previousFile(), readBytes(activeFile()));
+  calibration::writeCalibrationFile(activeFile(), record);
+}
+
+calibration::CalibrationRecord StateStore::rollback() {
+  if (!hasPrevious()) {
+    throw InputError(previousFile().string(), 0, "", "does not exist: nothing to roll back to");
+  }
+  const std::string previous = readBytes(previousFile());
+  const calibration::CalibrationRecord record = calibration::readCalibrationFile(previousFile());
+  cellCalibration(record, previousFile().string());
+  const std::string active = fileExists(activeFile()) ? readBytes(activeFile()) : std::string();
+  // Active first: a crash after it leaves the rolled-back one active (and also as previous).
+  io::writeFileAtomically(activeFile(), previous);
+  if (!active.empty()) io::writeFileAtomically(previousFile(), active);
+  return record;
+}
+
+std::map<std::uint16_t, geometry::Transform> StateStore::readGrasps() const {
+  std::map<std::uint16_t, geometry::Transform> grasps;
+  if (!fileExists(graspsFile())) return grasps;
+  const std::string file = graspsFile().string();
+  const YAML::Node root = io::yaml_read::loadFile(file, "the taught grasps (YAML)");
+  const io::yaml_read::MapReader map(root, file, "");
+  map.allowOnly({"grasps"});
+  const YAML::Node list = map.get("grasps");
+  if (!list.IsSequence()) map.fail("grasps", "expected a list of {job, work_T_flange}");
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const io::yaml_read::MapReader entry(list[i], file, "grasps[" + std::to_string(i) + "]");
+    entry.allowOnly({"job", "work_T_flange"});
+    const int job = entry.integer("job");
+    if (job < 0 || job > 65535) entry.fail("job", "expected 0..65535");
+    grasps[static_cast<std::uint16_t>(job)] =
+        io::yaml_read::readTransform(entry.map("work_T_flange"));
+  }
+  return grasps;
+}
+
+void StateStore::writeGrasps(const std::map<std::uint16_t, geometry::Transform>& grasps) const {
+  io::createDirectoriesDurably(directory_);
+  io::Document list = io::Document::array();
+  for (const auto& [job, work_T_flange] : grasps) {
+    const io::Document matrix = calibration::report::transformValue(work_T_flange)["matrix"];
+    list.push_back({{"job", job}, {"work_T_flange", {{"matrix", matrix}}}});
+  }
+  const io::Document doc{{"grasps", std::move(list)}};
+  io::writeFileAtomically(graspsFile(),
+                          "# Grasps taught with teach_grasp (pickcelld); they override the\n"
+                          "# configuration's jobs[].work_T_flange. Matrices row-major, mm.\n" +
+                              io::yaml_write::toYaml(doc, 2));
+}
+
+}  // namespace pickcell::cell
