@@ -9,7 +9,7 @@ endfunction()
 pickcell_program(pickcell pickcell_main.cpp pickcell_cli)
 pickcell_program(pickcelld pickcelld_main.cpp pickcell_service)
 # A simulated PLC (a Modbus client) for the simulated cell; it plays the robot program.
-pickcell_program(pickcell-sim-plc sim_plc_main.cpp pickcell_service PkgConfig::MODBUS)
+pickcell_program(pickcell-sim-plc sim_plc_main.cpp pickcell_service)
 # Commissioning tool: grabs from the configured camera and prints status and timing per frame.
 pickcell_program(pickcell-camera-probe camera_probe_main.cpp pickcell_camera)
 # The command-line generator of synthetic datasets (README: "Synthetic cell").

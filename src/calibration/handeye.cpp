@@ -245,6 +245,7 @@ Bundle::Settings bundleSettings(const Options& options) {
   // enough to its optimum (closed form, then warm starts) for full Gauss-Newton steps, and a
   // rejected step shrinks the region anyway.
   settings.initial_trust_region_radius = 1e10;
+  settings.cancel = options.cancel;
   return settings;
 }
 
@@ -453,6 +454,9 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
   if (std::string problem = solveInliers(&solver, options, needed, &active, &last);
       !problem.empty()) {
     return finish(Status::kTooFewSamples, std::move(problem));
+  }
+  if (options.cancel != nullptr && options.cancel->load()) {
+    return finish(Status::kCancelled, "cancelled before the solve ended");
   }
   if (!last.converged) {
     return finish(Status::kNoConvergence, "the solver did not converge: " + last.message);

@@ -25,6 +25,7 @@
 // Samples are processed in a canonical order, so the result does not depend on input order.
 #pragma once
 
+#include <atomic>
 #include <optional>
 #include <string>
 #include <vector>
@@ -79,6 +80,9 @@ struct Options {
   bool refine_k3 = false;
   int max_iterations = 100;  ///< per Ceres solve
   int threads = 0;           ///< 0: all cores
+  /// When set and it becomes true, the running solve stops at its next iteration and
+  /// calibrate() returns kCancelled (a daemon shutting down does not wait for a long solve).
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 enum class Status {
@@ -87,6 +91,7 @@ enum class Status {
   kDegenerateMotion,      ///< rotations not about two non-parallel axes
   kInitialisationFailed,  ///< bad options, PnP / intrinsics start or closed form failed
   kNoConvergence,         ///< the solver did not converge
+  kCancelled,             ///< Options::cancel became true; no result
 };
 
 std::string_view statusName(Status status);

@@ -207,7 +207,8 @@ CalibrationRecord makeRecord(const Dataset& dataset, const DetectionRun& run,
   return r;
 }
 
-DatasetSolve solveDataset(const Dataset& dataset, IntrinsicsMode mode, int threads) {
+DatasetSolve solveDataset(const Dataset& dataset, IntrinsicsMode mode, int threads,
+                          const std::atomic<bool>* cancel) {
   DatasetSolve solve;
   solve.mode = mode;
   solve.run = detectAll(dataset, dataset.camera ? cameraSize(*dataset.camera) : std::nullopt,
@@ -215,6 +216,7 @@ DatasetSolve solveDataset(const Dataset& dataset, IntrinsicsMode mode, int threa
   solve.samples = samplesFrom(dataset, solve.run, &solve.index);
   solve.options = solverOptions(dataset, mode, solve.run.size);
   solve.options.threads = std::max(0, threads);
+  solve.options.cancel = cancel;
   if (static_cast<int>(solve.samples.size()) < kMinSolveSamples) {
     // Not worth a solver call; the result says what calibrate() would.
     solve.result.status = Status::kTooFewSamples;

@@ -8,6 +8,7 @@
 // that does not succeed is reported in Result::status, never thrown.
 #pragma once
 
+#include <atomic>
 #include <optional>
 #include <ostream>
 #include <string>
@@ -87,6 +88,8 @@ struct DatasetSolve {
 /// calibrates with `threads` threads for both (0: all cores). Throws pickcell::InputError only
 /// for what detectAll() throws. With fewer than kMinSolveSamples detected views the solver is
 /// not called: result.status is kTooFewSamples and result.message says how many were found.
-DatasetSolve solveDataset(const Dataset& dataset, IntrinsicsMode mode, int threads);
+/// `cancel` (may be null) stops the solve early (result.status kCancelled), see Options::cancel.
+DatasetSolve solveDataset(const Dataset& dataset, IntrinsicsMode mode, int threads,
+                          const std::atomic<bool>* cancel = nullptr);
 
 }  // namespace pickcell::calibration

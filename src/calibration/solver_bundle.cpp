@@ -156,7 +156,22 @@ ceres::Solver::Options solverOptions(const Bundle::Settings& settings) {
   return options;
 }
 
-SolveInfo runSolver(ceres::Problem* problem, ceres::Solver::Options options) {
+// Ends a solve early when the caller cancels (Options::cancel).
+class CancelCallback : public ceres::IterationCallback {
+ public:
+  explicit CancelCallback(const std::atomic<bool>* cancel) : cancel_(cancel) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    return cancel_ != nullptr && cancel_->load() ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const std::atomic<bool>* cancel_;
+};
+
+SolveInfo runSolver(ceres::Problem* problem, ceres::Solver::Options options,
+                    const std::atomic<bool>* cancel) {
+  CancelCallback callback(cancel);
+  if (cancel != nullptr) options.callbacks.push_back(&callback);
   ceres::Solver::Summary summary;
   ceres::Solve(options, problem, &summary);
   SolveInfo info;
@@ -198,7 +213,7 @@ SolveInfo Bundle::solve(const std::vector<char>& active, const Settings& setting
     }
     options.linear_solver_ordering = ordering;
   }
-  return runSolver(&problem, options);
+  return runSolver(&problem, options, settings.cancel);
 }
 
 SolveInfo Bundle::solveCorrection(int view, const Settings& settings) {
@@ -228,7 +243,7 @@ SolveInfo Bundle::solveCorrection(int view, const Settings& settings) {
   options.linear_solver_type = ceres::DENSE_QR;
   options.num_threads = 1;
   options.function_tolerance = 1e-10;
-  return runSolver(&problem, options);
+  return runSolver(&problem, options, settings.cancel);
 }
 
 std::vector<int> freeIntrinsics(const Bundle::Settings& settings) {

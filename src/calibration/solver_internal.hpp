@@ -2,6 +2,8 @@
 // contract; tests use it to check the pieces.
 #pragma once
 
+#include <atomic>
+
 #include <array>
 #include <cmath>
 #include <string>
@@ -87,6 +89,7 @@ class Bundle {
     /// near its optimum (warm start) should start large: the default damping then costs several
     /// iterations of slowly growing steps before the Gauss-Newton step is taken.
     double initial_trust_region_radius = 1e4;
+    const std::atomic<bool>* cancel = nullptr;  ///< Options::cancel: abort at the next iteration
   };
 
   /// Solves for everything over the views with active[i] true, starting from the current state.

@@ -14,6 +14,8 @@ std::string_view statusName(Status status) {
       return "initialisation_failed";
     case Status::kNoConvergence:
       return "no_convergence";
+    case Status::kCancelled:
+      return "cancelled";
   }
   return "unknown";
 }

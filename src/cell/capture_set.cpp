@@ -79,8 +79,15 @@ CaptureSet::CaptureSet(fs::path directory, vision::TargetSpec target,
                        vision::CameraIntrinsics camera)
     : directory_(std::move(directory)), target_(std::move(target)), camera_(camera) {
   std::error_code ec;
-  if (fs::exists(directory_ / "poses.csv", ec)) {
+  // Header only (posesText() of the still empty set): no samples, start it afresh.
+  if (fs::exists(directory_ / "poses.csv", ec) &&
+      readText(directory_ / "poses.csv") != posesText()) {
     load();
+    // Samples of another board or lens must not be solved with this one: keep them apart.
+    if (readText(directory_ / "target.yaml") != targetYaml(target_) ||
+        readText(directory_ / "camera.yaml") != cameraYaml()) {
+      archived_at_open_ = archive();
+    }
   } else {
     create();
   }
@@ -89,8 +96,7 @@ CaptureSet::CaptureSet(fs::path directory, vision::TargetSpec target,
 void CaptureSet::create() {
   io::createDirectoriesDurably(directory_ / "images");
   io::writeFileAtomically(directory_ / "target.yaml", targetYaml(target_));
-  io::writeFileAtomically(directory_ / "camera.yaml",
-                          io::yaml_write::toYaml(calibration::report::cameraValue(camera_), 2));
+  io::writeFileAtomically(directory_ / "camera.yaml", cameraYaml());
   io::writeFileAtomically(directory_ / "dataset.yaml",
                           "# Recorded by pickcelld capture_sample (eye-to-hand).\n"
                           "mount: eye_to_hand\npose_format: xyz_mm_rpy_deg\n");
@@ -109,6 +115,10 @@ void CaptureSet::load() {
     images_.push_back(entry.image_text);
   }
   io::createDirectoriesDurably(directory_ / "images");
+}
+
+std::string CaptureSet::cameraYaml() const {
+  return io::yaml_write::toYaml(calibration::report::cameraValue(camera_), 2);
 }
 
 bool CaptureSet::contains(const geometry::Transform& base_T_flange) const {
@@ -156,7 +166,8 @@ void CaptureSet::append(const cv::Mat& image, const geometry::Transform& base_T_
 fs::path CaptureSet::archive() {
   if (poses_.empty()) return {};  // already a new, empty set
   fs::path archived = directory_.string() + "-" + utcStamp();
-  for (int n = 2; fs::exists(archived); ++n) {
+  std::error_code ec;  // a name the file system refuses is no match: renameDurably reports it
+  for (int n = 2; fs::exists(archived, ec); ++n) {
     archived = directory_.string() + "-" + utcStamp() + "-" + std::to_string(n);
   }
   io::renameDurably(directory_, archived);

@@ -25,11 +25,15 @@ class CaptureSet {
  public:
   /// Opens the capture set at `directory`, creating it (and its description files) when it does
   /// not exist; an existing one is read back (poses.csv) so captures continue after a restart.
-  /// Throws pickcell::InputError when it cannot be created or read.
+  /// An existing set of another board or lens (target.yaml, camera.yaml differ) is archived as
+  /// archive() does and a new one started (archivedAtOpen() names it). Throws
+  /// pickcell::InputError when it cannot be created or read.
   CaptureSet(std::filesystem::path directory, vision::TargetSpec target,
              vision::CameraIntrinsics camera);
 
   const std::filesystem::path& directory() const { return directory_; }
+  /// Where the constructor archived a set of another board or lens; empty if it did not.
+  const std::filesystem::path& archivedAtOpen() const { return archived_at_open_; }
   std::size_t size() const { return poses_.size(); }
   /// The recorded flange poses, in capture order (mm).
   const std::vector<geometry::Transform>& poses() const { return poses_; }
@@ -50,12 +54,14 @@ class CaptureSet {
   void create();
   void load();
   std::string posesText() const;
+  std::string cameraYaml() const;
 
   std::filesystem::path directory_;
   vision::TargetSpec target_;
   vision::CameraIntrinsics camera_;
   std::vector<geometry::Transform> poses_;
   std::vector<std::string> images_;  ///< per pose, as written in poses.csv
+  std::filesystem::path archived_at_open_;
 };
 
 /// The target as target.yaml text (its keys, README "The dataset").

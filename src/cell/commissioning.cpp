@@ -46,6 +46,10 @@ Commissioning::Commissioning(std::optional<CommissioningConfig> config, StateSto
     object_points_ = vision::objectPoints(config_->target);
     capture_ = std::make_unique<CaptureSet>(store_.captureDirectory(), config_->target,
                                             config_->camera);
+    if (!capture_->archivedAtOpen().empty()) {
+      notice("the capture set was of another board or lens; archived as " +
+             capture_->archivedAtOpen().string());
+    }
     if (config_->plan) plan_ = calibration::planPoses(*config_->plan);
     if (plan_ && !plan_->ok) warning("commissioning.plan: no pose plan: " + plan_->message);
   }

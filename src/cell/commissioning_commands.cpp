@@ -4,6 +4,7 @@
 
 #include "cell/commissioning.hpp"
 #include "cell/locate.hpp"
+#include "cell/workspace.hpp"
 #include "io/errors.hpp"
 
 namespace pickcell::cell {
@@ -80,7 +81,8 @@ Commissioning::Step Commissioning::rollback() {
   const std::optional<CellCalibration> before = pick_.config().calibration;
   try {
     record = calibration::readCalibrationFile(store_.previousFile());
-    if (Step stop = activate(record, store_.previousFile().string())) return stop;
+    // Checked before the files swap; once swapped it is the active file.
+    if (Step stop = activate(record, store_.activeFile().string())) return stop;
     store_.rollback();
   } catch (const InputError& e) {
     pick_.setCalibration(before);
@@ -146,6 +148,10 @@ Commissioning::Step Commissioning::teach(const PlcRequest& request, CycleOutcome
   if (!calibration) return Stop{ResultCode::kCalibrationMissing, "no calibration active"};
   if (!request.base_T_flange) {
     return Stop{ResultCode::kInvalidRobotPose, "robot_* is not a valid pose"};
+  }
+  // robot_* is the grasp itself: one the workspace refuses would make every later pick refused.
+  if (auto problem = checkSetpoint(pick_.config().workspace, *request.base_T_flange)) {
+    return Stop{problem->code, "the grasp pose in robot_*: " + problem->detail};
   }
   frames_.setFlangePose(std::nullopt);  // the frame is of the work piece
   LocateSpec spec;

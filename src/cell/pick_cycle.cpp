@@ -168,8 +168,10 @@ PickCycle::Step PickCycle::runSteps(const PlcRequest& request, CycleOutcome& out
 // Command, job, then calibration: answered without touching the camera.
 PickCycle::Step PickCycle::checkRequest(const PlcRequest& request, const Job*& job) const {
   if (request.command != static_cast<std::uint16_t>(Command::kLocateAndPick)) {
-    return Stop{ResultCode::kUnknownCommand, "command " + std::to_string(request.command) +
-                                                 " is not known (1 = " + "locate-and-pick)"};
+    return Stop{ResultCode::kUnknownCommand,
+                "command " + std::to_string(request.command) +
+                    " is not known (1 locate_and_pick, 2 to 8 commissioning: pickcell registers "
+                    "lists them)"};
   }
   job = findJob(request.job);
   if (job == nullptr) {

@@ -13,7 +13,7 @@ SolveOutcome runSolve(const SolveJob& job) {
   try {
     const calibration::Dataset dataset = calibration::loadDataset(job.dataset);
     out.solve = calibration::solveDataset(dataset, calibration::defaultIntrinsicsMode(dataset),
-                                          job.threads);
+                                          job.threads, job.cancel);
     out.judgement = calibration::judge(out.solve.result, out.solve.samples, job.limits,
                                        job.box_min, job.box_max);
   } catch (const std::exception& e) {
@@ -28,6 +28,7 @@ SolveOutcome runSolve(const SolveJob& job) {
 }
 
 SolveWorker::~SolveWorker() {
+  cancel_.store(true);  // a daemon shutting down does not wait for the solve to end
   if (thread_.joinable()) thread_.join();
 }
 
@@ -39,6 +40,7 @@ void SolveWorker::start(SolveJob job) {
     const std::lock_guard lock(mutex_);
     outcome_.reset();
   }
+  job.cancel = &cancel_;
   thread_ = std::thread([this, job = std::move(job)] { runJob(job); });
 }
 

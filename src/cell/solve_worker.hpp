@@ -24,6 +24,7 @@ struct SolveJob {
   Eigen::Vector3d box_min{-1, -1, -1};  ///< the workspace, for the predicted pick error
   Eigen::Vector3d box_max{1, 1, 1};
   int threads = 1;
+  const std::atomic<bool>* cancel = nullptr;  ///< stops the solve early (verdict failed)
 };
 
 struct SolveOutcome {
@@ -41,7 +42,7 @@ class SolveWorker {
   explicit SolveWorker(std::function<void()> on_done) : on_done_(std::move(on_done)) {}
   SolveWorker(const SolveWorker&) = delete;
   SolveWorker& operator=(const SolveWorker&) = delete;
-  ~SolveWorker();  ///< waits for a running job
+  ~SolveWorker();  ///< cancels a running job and waits for it
 
   /// Starts `job`, first waiting for a previous one to return from on_done (the caller knows from
   /// on_done that it has finished). Call from one thread at a time, never from on_done, and not
@@ -56,6 +57,7 @@ class SolveWorker {
 
   std::function<void()> on_done_;
   std::atomic<bool> running_{false};
+  std::atomic<bool> cancel_{false};
   std::mutex mutex_;
   std::optional<SolveOutcome> outcome_;
   std::thread thread_;

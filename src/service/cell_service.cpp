@@ -81,8 +81,11 @@ std::string CameraFrameSource::name() const {
 std::string describeOutcome(const cell::CycleOutcome& outcome,
                             geometry::PoseConvention convention) {
   const cell::CycleResult& r = outcome.result;
+  const auto command = static_cast<cell::Command>(r.command);
+  const bool known = r.command <= static_cast<std::uint16_t>(cell::Command::kClearSamples);
   std::string line = "request " + std::to_string(r.response_id) + " " +
-                     std::string(cell::commandName(static_cast<cell::Command>(r.command))) +
+                     (known ? std::string(cell::commandName(command))
+                            : "command " + std::to_string(r.command)) +
                      " job " + std::to_string(r.job) + ": " +
                      std::string(cell::resultCodeName(r.code));
   if (r.code == cell::ResultCode::kSuccess && r.carries_setpoint) {

@@ -4,6 +4,10 @@
 // 8 mm / 2 deg on some samples. The measured numbers are printed for the report.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
+#include <thread>
+
 #include <algorithm>
 #include <cstdio>
 #include <map>
@@ -142,6 +146,36 @@ TEST(HandEye, ReportsOutliersAndResistsThem) {
   EXPECT_LT(e.mm, 0.2);
   EXPECT_LT(e.deg, 0.015);
   EXPECT_GT(cameraError(plain, scene).mm, 2 * e.mm);
+}
+
+// A daemon shutting down cancels a background solve: set before the call or from another thread
+// while it runs, calibrate() ends with kCancelled instead of a result.
+TEST(HandEye, CancelStopsTheSolve) {
+  const Scene scene = makeScene({.samples = 40, .outliers = 3, .seed = 3});
+  Options options = sceneOptions(scene, IntrinsicsMode::kFixed);
+  std::atomic<bool> cancel{true};
+  options.cancel = &cancel;
+  const Result r = calibrate(scene.object_points, scene.samples, options);
+  EXPECT_EQ(r.status, Status::kCancelled) << r.message;
+  EXPECT_EQ(statusName(r.status), "cancelled");
+
+  std::atomic<bool> later{false};
+  options.cancel = &later;
+  std::thread canceller([&later] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    later.store(true);
+  });
+  const auto start = std::chrono::steady_clock::now();
+  const Result stopped = calibrate(scene.object_points, scene.samples, options);
+  canceller.join();
+  const Result full =
+      calibrate(scene.object_points, scene.samples, sceneOptions(scene, IntrinsicsMode::kFixed));
+  EXPECT_EQ(full.status, Status::kSuccess);
+  // Either it was cancelled, or it had finished within the 20 ms (then it is a full result).
+  if (stopped.status != Status::kSuccess) {
+    EXPECT_EQ(stopped.status, Status::kCancelled) << stopped.message;
+    EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+  }
 }
 
 TEST(HandEye, ErrorsInVariablesBeatsExactRobotPoses) {

@@ -82,16 +82,17 @@ inline int freePort() {
 }
 
 /// The shipped simulated cell (config/pickcelld.yaml and its files) copied into `dir`, listening
-/// on `port`. Returns the configuration's path.
+/// on `port`, with its state directory `dir/state`. Returns the configuration's path.
 inline fs::path copyShippedSimCell(const fs::path& dir, int port,
                                    const std::string& extra_edits_from = "",
                                    const std::string& extra_edits_to = "") {
   const fs::path source = fs::path(PICKCELL_SOURCE_DIR) / "config";
-  for (const char* name : {"sim-calibration.yaml", "work-target.yaml"}) {
+  for (const char* name : {"sim-calibration.yaml", "work-target.yaml", "flange-board.yaml"}) {
     fs::copy_file(source / name, dir / name, fs::copy_options::overwrite_existing);
   }
   std::string text = readText(source / "pickcelld.yaml");
   text = std::regex_replace(text, std::regex("port: 1502"), "port: " + std::to_string(port));
+  text = std::regex_replace(text, std::regex("state_directory: .*"), "state_directory: state");
   if (!extra_edits_from.empty()) {
     text = std::regex_replace(text, std::regex(extra_edits_from), extra_edits_to);
   }
@@ -298,6 +299,151 @@ inline Match nearestTruth(const std::vector<double>& setpoint,
     if (mm < best.mm) best = {mm, geometry::rotationAngleDeg(truth[i], pose), i};
   }
   return best;
+}
+
+}  // namespace pickcell::integration
+
+// ---------------------------------------------------------------------------------------------
+// A child process spoken to line by line over pipes (test_commissioning.cpp drives the pymodbus
+// PLC this way), and the `key=value ...` lines it answers with.
+#include <poll.h>
+
+#include <csignal>
+#include <map>
+
+namespace pickcell::integration {
+
+class PipedProcess {
+ public:
+  /// Starts `argv[0]` with its stdin and stdout on pipes to this process and its stderr in
+  /// `stderr_file`. The pipes are close-on-exec here, so other children never hold them open.
+  PipedProcess(std::vector<std::string> argv, const fs::path& stderr_file)
+      : stderr_file_(stderr_file) {
+    std::signal(SIGPIPE, SIG_IGN);  // a write to a child that died must fail, not kill the test
+    int to_child[2] = {-1, -1};
+    int from_child[2] = {-1, -1};
+    if (::pipe2(to_child, O_CLOEXEC) != 0 || ::pipe2(from_child, O_CLOEXEC) != 0) return;
+    std::vector<char*> args;
+    for (auto& a : argv) args.push_back(a.data());
+    args.push_back(nullptr);
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const int fd = ::open(stderr_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+      ::dup2(to_child[0], STDIN_FILENO);
+      ::dup2(from_child[1], STDOUT_FILENO);
+      ::dup2(fd, STDERR_FILENO);
+      ::execv(args[0], args.data());
+      ::_exit(127);
+    }
+    ::close(to_child[0]);
+    ::close(from_child[1]);
+    in_ = to_child[1];
+    out_ = from_child[0];
+  }
+  ~PipedProcess() {
+    if (in_ >= 0) ::close(in_);
+    if (pid_ > 0 && !exit_code_ && !wait(milliseconds(3000))) {
+      ::kill(pid_, SIGKILL);
+      int status = 0;
+      ::waitpid(pid_, &status, 0);
+    }
+    if (out_ >= 0) ::close(out_);
+  }
+  PipedProcess(const PipedProcess&) = delete;
+  PipedProcess& operator=(const PipedProcess&) = delete;
+
+  pid_t pid() const { return pid_; }
+  std::string stderrText() const { return readText(stderr_file_); }
+
+  bool writeLine(const std::string& line) {
+    const std::string text = line + "\n";
+    std::size_t done = 0;
+    while (done < text.size()) {
+      const ssize_t n = ::write(in_, text.data() + done, text.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return false;
+      done += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+
+  /// The next line the child writes (without the newline); nullopt on timeout or end of file.
+  std::optional<std::string> readLine(milliseconds timeout) {
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      const std::size_t newline = buffer_.find('\n');
+      if (newline != std::string::npos) {
+        std::string line = buffer_.substr(0, newline);
+        buffer_.erase(0, newline + 1);
+        return line;
+      }
+      const auto left =
+          std::chrono::duration_cast<milliseconds>(deadline - Clock::now()).count();
+      if (left <= 0) return std::nullopt;
+      pollfd p{out_, POLLIN, 0};
+      const int r = ::poll(&p, 1, static_cast<int>(left));
+      if (r < 0 && errno == EINTR) continue;
+      if (r <= 0) return std::nullopt;
+      char chunk[4096];
+      const ssize_t n = ::read(out_, chunk, sizeof chunk);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return std::nullopt;
+      buffer_.append(chunk, static_cast<std::size_t>(n));
+    }
+  }
+
+  /// Exit code (128 + signal if killed), or nullopt if it is still running after `timeout`.
+  std::optional<int> wait(milliseconds timeout) {
+    if (exit_code_) return exit_code_;
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      int status = 0;
+      const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+      if (r == pid_) {
+        exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        return exit_code_;
+      }
+      if (r < 0 || Clock::now() > deadline) return std::nullopt;
+      std::this_thread::sleep_for(milliseconds(10));
+    }
+  }
+
+ private:
+  fs::path stderr_file_;
+  pid_t pid_ = -1;
+  int in_ = -1;
+  int out_ = -1;
+  std::string buffer_;
+  std::optional<int> exit_code_;
+};
+
+/// A `key=value key=value ...` line split into its fields.
+inline std::map<std::string, std::string> parseFields(const std::string& line) {
+  std::map<std::string, std::string> fields;
+  std::istringstream words(line);
+  std::string word;
+  while (words >> word) {
+    const std::size_t eq = word.find('=');
+    if (eq == std::string::npos) {
+      fields[word] = "";
+    } else {
+      fields[word.substr(0, eq)] = word.substr(eq + 1);
+    }
+  }
+  return fields;
+}
+
+/// Every regular file under `root` (relative path -> bytes), to show that nothing changed.
+inline std::map<std::string, std::string> snapshotFiles(const fs::path& root) {
+  std::map<std::string, std::string> files;
+  std::error_code ec;
+  if (!fs::exists(root, ec)) return files;
+  for (const auto& entry : fs::recursive_directory_iterator(root)) {
+    if (entry.is_regular_file()) {
+      files[fs::relative(entry.path(), root).string()] = readText(entry.path());
+    }
+  }
+  return files;
 }
 
 }  // namespace pickcell::integration

@@ -71,7 +71,7 @@ TEST(Service, SimCellAnswersTheTruthAndKeepsTheHandshakeRules) {
 
   // Unknown command and unknown job: answered with their codes, setpoint zero.
   {
-    const std::uint16_t id = plc.sendRequest(7, 1);
+    const std::uint16_t id = plc.sendRequest(99, 1);
     const auto r = plc.waitForResult(id, kCycle);
     ASSERT_TRUE(r);
     EXPECT_EQ(r->code, cell::ResultCode::kUnknownCommand);

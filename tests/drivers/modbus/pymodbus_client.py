@@ -43,7 +43,7 @@ def main():
 
     status = client.read_holding_registers(0, 9, slave=1)
     check(not status.isError(), "status read failed: %s" % status)
-    check(status.registers[0] == 1, "map_version %d" % status.registers[0])
+    check(status.registers[0] == 2, "map_version %d, expected 2" % status.registers[0])
     check(status.registers[2] == 1, "state %d, expected 1 ready" % status.registers[2])
 
     expect_exception(client.write_register(2, 5, slave=1), 2, "FC06 to state")
