@@ -132,8 +132,18 @@ TEST(GigeCamera, LoopbackLateFrameOfATimedOutTriggerIsNotTakenForTheNextOne) {
   const GrabResult first = camera.grab(milliseconds(1000));
   ASSERT_TRUE(first.ok()) << first.message;
 
-  // 0 ms: the trigger goes out but the frame cannot arrive in time.
-  const GrabResult missed = camera.grab(milliseconds(0));
+  // 0 ms: the trigger goes out but the frame usually cannot arrive in time. On a loaded machine
+  // the trigger's acknowledgement can come after the frame, which is then rightly delivered (it
+  // answers this trigger): try again until a grab misses its frame.
+  GrabResult missed;
+  std::uint64_t delivered = 1;
+  std::uint64_t last_id = first.device_frame_id;
+  for (int attempt = 0; attempt < 20; ++attempt) {
+    missed = camera.grab(milliseconds(0));
+    if (!missed.ok()) break;
+    ++delivered;
+    last_id = missed.device_frame_id;
+  }
   ASSERT_EQ(missed.status, GrabStatus::kTimeout) << missed.message;
   const std::uint64_t stale_before = camera.statistics().stale_discarded;
 
@@ -141,10 +151,10 @@ TEST(GigeCamera, LoopbackLateFrameOfATimedOutTriggerIsNotTakenForTheNextOne) {
   const GrabResult next = camera.grab(milliseconds(1000));
   ASSERT_TRUE(next.ok()) << next.message;
   EXPECT_GE(next.timestamp, before);
-  // first + 1 answered the missed trigger and was dropped; this frame answers the new one.
-  EXPECT_EQ(next.device_frame_id, first.device_frame_id + 2);
+  // last + 1 answered the missed trigger and was dropped; this frame answers the new one.
+  EXPECT_EQ(next.device_frame_id, last_id + 2);
   EXPECT_EQ(camera.statistics().stale_discarded, stale_before + 1);
-  EXPECT_EQ(next.frame_counter, 2u);
+  EXPECT_EQ(next.frame_counter, delivered + 1);
 }
 
 TEST(GigeCamera, LoopbackCameraLossIsReportedAndReopenedWhileRunning) {
