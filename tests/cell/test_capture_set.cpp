@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <regex>
+#include <cctype>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -215,10 +215,16 @@ TEST(CaptureSet, ArchiveRenamesTheWholeSetWithTheUtcTimeAndStartsAnEmptyOne) {
   const fs::path archived = set.archive();
   const auto after = std::chrono::system_clock::now();
   const std::string name = archived.filename().string();
-  std::smatch m;
-  ASSERT_TRUE(std::regex_match(name, m, std::regex(R"(capture-(\d{8}T\d{6}Z))"))) << name;
-  EXPECT_GE(m[1].str(), utcStampAt(before));
-  EXPECT_LE(m[1].str(), utcStampAt(after));
+  // capture-YYYYMMDDTHHMMSSZ (checked by hand: GCC 12 warns inside <regex> under ASan).
+  ASSERT_EQ(name.size(), std::string("capture-").size() + 16) << name;
+  const std::string stamp = name.substr(8);
+  EXPECT_EQ(name.substr(0, 8), "capture-") << name;
+  for (std::size_t i = 0; i < stamp.size(); ++i) {
+    const bool digit = std::isdigit(static_cast<unsigned char>(stamp[i])) != 0;
+    EXPECT_TRUE(i == 8 ? stamp[i] == 'T' : i == 15 ? stamp[i] == 'Z' : digit) << name;
+  }
+  EXPECT_GE(stamp, utcStampAt(before));
+  EXPECT_LE(stamp, utcStampAt(after));
   EXPECT_EQ(archived.parent_path(), dir.path());
   // Kept whole and loadable.
   EXPECT_EQ(readFile(archived / "poses.csv"), poses_before);
