@@ -14,3 +14,10 @@ target_link_libraries(pickcell-bench-cell PRIVATE pickcell_service pickcell_sim 
 target_compile_definitions(pickcell-bench-cell PRIVATE PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   PICKCELLD_BINARY="$<TARGET_FILE:pickcelld>")
 add_dependencies(pickcell-bench-cell pickcelld)
+
+# pickcell-bench-commissioning: capture and solve times, and Modbus reads during a solve.
+add_executable(pickcell-bench-commissioning commissioning_benchmark_main.cpp)
+target_link_libraries(pickcell-bench-commissioning PRIVATE pickcell_service pickcell_sim PkgConfig::MODBUS pickcell_warnings)
+target_compile_definitions(pickcell-bench-commissioning PRIVATE PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  PICKCELLD_BINARY="$<TARGET_FILE:pickcelld>")
+add_dependencies(pickcell-bench-commissioning pickcelld)
