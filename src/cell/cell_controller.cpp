@@ -207,13 +207,8 @@ void CellController::publishCycleResult(CellState next_state) {
 }
 
 void CellController::answerNow(CellState state, ResultCode code, const std::string& detail) {
-  const PlcRequest& request = request_;
-  CycleOutcome outcome;
-  outcome.result.response_id = request.request_id;
-  outcome.result.generation = request.generation;
+  CycleOutcome outcome = answering(request_);
   outcome.result.code = code;
-  outcome.result.command = request.command;
-  outcome.result.job = request.job;
   outcome.detail = detail;
   // A stale publish means a newer request is already waiting; the loop answers it next.
   outcome.published = bank_.publishResult(outcome.result, state) != PublishOutcome::kStale;
@@ -223,12 +218,8 @@ void CellController::answerNow(CellState state, ResultCode code, const std::stri
 void CellController::answerBusy(PublishedState next_state, std::uint16_t running_id) {
   for (int attempt = 0; attempt < kMaxBusyAnswers; ++attempt) {
     const PlcRequest latest = bank_.readRequest();
-    CycleOutcome busy;
-    busy.result.response_id = latest.request_id;
-    busy.result.generation = latest.generation;
+    CycleOutcome busy = answering(latest);
     busy.result.code = ResultCode::kBusy;
-    busy.result.command = latest.command;
-    busy.result.job = latest.job;
     busy.detail = "request " + std::to_string(latest.request_id) + " arrived while request " +
                   std::to_string(running_id) + " was running";
     if (bank_.publishResult(busy.result, next_state.state) != PublishOutcome::kStale) {

@@ -80,11 +80,7 @@ bool Commissioning::probeCamera(std::chrono::milliseconds timeout, std::string* 
 CycleOutcome Commissioning::run(const PlcRequest& request) {
   if (!isCommissioning(request.command)) return pick_.run(request);
   const auto start = Clock::now();
-  CycleOutcome out;
-  out.result.response_id = request.request_id;
-  out.result.generation = request.generation;
-  out.result.command = request.command;
-  out.result.job = request.job;
+  CycleOutcome out = answering(request);
   out.result.carries_setpoint = false;
   Step stop;
   try {

@@ -128,11 +128,7 @@ bool PickCycle::probeCamera(std::chrono::milliseconds timeout, std::string* mess
 
 CycleOutcome PickCycle::run(const PlcRequest& request) {
   const auto start = Clock::now();
-  CycleOutcome out;
-  out.result.response_id = request.request_id;
-  out.result.generation = request.generation;
-  out.result.command = request.command;
-  out.result.job = request.job;
+  CycleOutcome out = answering(request);
   Step stop;
   try {
     stop = runSteps(request, out);
@@ -197,6 +193,15 @@ PickCycle::Step PickCycle::locateWork(const Job& job, const vision::CameraIntrin
   takeMeasurements(located, out);
   if (!located.ok()) return Stop{located.code, std::move(located.detail)};
   return std::nullopt;
+}
+
+CycleOutcome answering(const PlcRequest& request) {
+  CycleOutcome out;
+  out.result.response_id = request.request_id;
+  out.result.generation = request.generation;
+  out.result.command = request.command;
+  out.result.job = request.job;
+  return out;
 }
 
 void takeMeasurements(const Located& located, CycleOutcome& out) {

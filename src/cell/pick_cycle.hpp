@@ -113,6 +113,9 @@ struct CycleOutcome {
   bool published = false;
 };
 
+/// An outcome that answers `request`: its ids, command and job echoed, nothing else set yet.
+CycleOutcome answering(const PlcRequest& request);
+
 /// Copies what grabAndLocate() measured (times, RMS, camera_T_work) into an outcome.
 void takeMeasurements(const Located& located, CycleOutcome& out);
 
