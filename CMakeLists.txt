@@ -20,7 +20,7 @@ include(GNUInstallDirs)
 
 # Every dependency is a Debian 12 package; nothing is downloaded at build time.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d aruco)
 find_package(VISP 3.5 REQUIRED COMPONENTS visp_core visp_vision visp_detection)
 find_package(Ceres 2.1 REQUIRED)
 find_package(yaml-cpp REQUIRED)

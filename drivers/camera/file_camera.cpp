@@ -5,9 +5,8 @@
 #include <cctype>
 #include <system_error>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "io/errors.hpp"
+#include "vision/image_io.hpp"
 
 namespace pickcell::camera {
 namespace {
@@ -19,6 +18,17 @@ bool isImageName(const std::filesystem::path& path) {
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return std::find(kExtensions.begin(), kExtensions.end(), ext) != kExtensions.end();
+}
+
+// The shared loader (16-bit, float and colour files become 8-bit grey); empty with `error` set
+// when it refuses the file.
+cv::Mat readGray(const std::filesystem::path& file, std::string* error) {
+  try {
+    return vision::loadGrayImage(file);
+  } catch (const InputError& e) {
+    *error = e.what();
+    return {};
+  }
 }
 
 }  // namespace
@@ -51,9 +61,10 @@ GrabResult FileCamera::grab(std::chrono::milliseconds /*timeout*/) {
   const bool single = files_.size() == 1 && !std::filesystem::is_directory(config_.path);
   cv::Mat image;
   std::filesystem::path file;
+  std::string error;
   if (single) {
     file = files_.front();
-    if (single_.empty()) single_ = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+    if (single_.empty()) single_ = readGray(file, &error);
     image = single_.clone();
   } else {
     if (next_ >= files_.size()) {
@@ -66,11 +77,11 @@ GrabResult FileCamera::grab(std::chrono::milliseconds /*timeout*/) {
       next_ = 0;
     }
     file = files_[next_++];
-    image = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+    image = readGray(file, &error);
   }
   if (image.empty()) {
     result.status = GrabStatus::kError;
-    result.message = "cannot read image " + file.string();
+    result.message = "cannot read image " + (error.empty() ? file.string() : error);
     return result;
   }
   result.status = GrabStatus::kOk;

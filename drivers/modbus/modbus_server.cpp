@@ -64,7 +64,8 @@ struct Client {
   int fd = -1;
   std::string peer;
   std::vector<std::uint8_t> buffer;
-  Clock::time_point last_activity;
+  Clock::time_point last_request;   ///< connect time, then each complete request's
+  Clock::time_point frame_started;  ///< when the buffered partial frame's first byte came
 };
 
 }  // namespace
@@ -201,7 +202,8 @@ struct ModbusServer::Impl {
         log("client " + who + " refused: address not in allowed_clients");
         continue;
       }
-      if (static_cast<int>(clients.size()) >= config.max_clients || fd >= FD_SETSIZE) {
+      if (fd >= FD_SETSIZE ||
+          (static_cast<int>(clients.size()) >= config.max_clients && !evictFor(who))) {
         count([](auto& s) { ++s.rejected_too_many; });
         ::close(fd);
         log("client " + who + " refused: max_clients (" + std::to_string(config.max_clients) +
@@ -214,13 +216,27 @@ struct ModbusServer::Impl {
       // replies fills it soon, send() fails, and the client is dropped.
       const int send_buffer = kClientSendBuffer;
       ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &send_buffer, sizeof(send_buffer));
-      clients.push_back({fd, who, {}, Clock::now()});
+      clients.push_back({fd, who, {}, Clock::now(), {}});
       count([&](auto& s) {
         ++s.connections_accepted;
         s.clients_now = static_cast<int>(clients.size());
       });
       log("client " + who + " connected");
     }
+  }
+
+  // Frees the slot of the client longest without a complete request for `newcomer`, if that
+  // client has been so for at least evict_idle_after. False when no slot could be freed.
+  bool evictFor(const std::string& newcomer) {
+    if (config.evict_idle_after.count() <= 0 || clients.empty()) return false;
+    const auto oldest = std::min_element(
+        clients.begin(), clients.end(),
+        [](const Client& a, const Client& b) { return a.last_request < b.last_request; });
+    if (Clock::now() - oldest->last_request < config.evict_idle_after) return false;
+    count([](auto& s) { ++s.evicted; });
+    drop(static_cast<std::size_t>(oldest - clients.begin()),
+         ("no request for the longest time, slot given to " + newcomer).c_str());
+    return true;
   }
 
   // Answers one complete ADU. Returns false if the connection must be dropped.
@@ -287,7 +303,8 @@ struct ModbusServer::Impl {
       if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return Drop::kNone;
       return Drop::kPeerClosed;  // reset
     }
-    client.last_activity = Clock::now();
+    const auto now = Clock::now();
+    if (client.buffer.empty()) client.frame_started = now;
     client.buffer.insert(client.buffer.end(), chunk.begin(), chunk.begin() + got);
     std::size_t used = 0;
     while (client.buffer.size() - used >= kMbapPrefix + 2) {
@@ -295,11 +312,17 @@ struct ModbusServer::Impl {
       const std::uint16_t protocol = be16(adu + 2);
       const std::uint16_t length = be16(adu + 4);
       // A TCP stream cannot be resynchronised after garbage: close it, the client reconnects.
-      if (protocol != 0 || length < 2 || kMbapPrefix + length > kMaxAdu) return Drop::kBadFrame;
+      // A function code with bit 0x80 set is an exception response, never a request; libmodbus
+      // would answer it with a frame a client reads as a normal reply, so close instead.
+      if (protocol != 0 || length < 2 || kMbapPrefix + length > kMaxAdu || (adu[7] & 0x80) != 0) {
+        return Drop::kBadFrame;
+      }
       const std::size_t size = kMbapPrefix + length;
       if (client.buffer.size() - used < size) break;  // partial frame: wait for the rest
       if (!answer(client.fd, adu, size)) return Drop::kSendFailed;
       used += size;
+      client.last_request = now;
+      client.frame_started = now;  // what is left starts the next frame
     }
     client.buffer.erase(client.buffer.begin(), client.buffer.begin() + used);
     return Drop::kNone;
@@ -311,6 +334,23 @@ struct ModbusServer::Impl {
     clients.erase(clients.begin() + static_cast<std::ptrdiff_t>(index));
     count([&](auto& s) { s.clients_now = static_cast<int>(clients.size()); });
     ::close(fd);
+  }
+
+  // Closes connections past idle_timeout (no complete request) or frame_timeout (a partial
+  // frame that does not complete).
+  void dropExpired() {
+    const auto now = Clock::now();
+    for (std::size_t i = clients.size(); i-- > 0;) {
+      const Client& c = clients[i];
+      if (config.frame_timeout.count() > 0 && !c.buffer.empty() &&
+          now - c.frame_started > config.frame_timeout) {
+        count([](auto& s) { ++s.dropped_slow_frame; });
+        drop(i, "request not completed within frame_timeout");
+      } else if (config.idle_timeout.count() > 0 && now - c.last_request > config.idle_timeout) {
+        count([](auto& s) { ++s.dropped_idle; });
+        drop(i, "idle timeout");
+      }
+    }
   }
 
   void run() {
@@ -359,16 +399,8 @@ struct ModbusServer::Impl {
             break;
         }
       }
+      dropExpired();
       if (FD_ISSET(listen_fd, &readable)) acceptPending();
-      if (config.idle_timeout.count() > 0) {
-        const auto now = Clock::now();
-        for (std::size_t i = clients.size(); i-- > 0;) {
-          if (now - clients[i].last_activity > config.idle_timeout) {
-            count([](auto& s) { ++s.dropped_idle; });
-            drop(i, "idle timeout");
-          }
-        }
-      }
     }
     for (std::size_t i = clients.size(); i-- > 0;) drop(i, "server stopping");
   }

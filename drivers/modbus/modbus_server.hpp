@@ -7,10 +7,15 @@
 // with libmodbus' modbus_reply / modbus_reply_exception. Supported: FC03, FC06, FC16; any other
 // function gets exception 01.
 //
-// Misbehaving clients only hurt themselves: garbage (a bad MBAP header) closes that connection,
-// a partial frame just waits in that client's buffer, idle connections are closed after
-// idle_timeout, connections beyond max_clients or from addresses not allowed are closed at once,
-// and a client that does not read its replies is dropped when its socket buffer is full.
+// Misbehaving clients only hurt themselves: garbage (a bad MBAP header, or a function code with
+// the exception bit 0x80 set, which no client may send) closes that connection, a frame that is
+// not complete within frame_timeout closes it, a connection without a complete request for
+// idle_timeout is closed (trickled bytes do not count), connections from addresses not allowed
+// are closed at once, and a client that does not read its replies is dropped when its socket
+// buffer is full. When all max_clients slots are taken, a newcomer takes the slot of the client
+// longest without a complete request, provided that is at least evict_idle_after; otherwise it
+// is closed at once. So idle or trickling connections cannot lock a reconnecting PLC out, and a
+// PLC that polls more often than evict_idle_after cannot be pushed out by a connection storm.
 #pragma once
 
 #include <chrono>
@@ -41,6 +46,12 @@ struct ModbusServerConfig {
   /// A connection that sends nothing for this long is closed (default 60 s; 0 = never). This
   /// frees slots held by half-open connections (a PLC that lost power or its cable).
   std::chrono::milliseconds idle_timeout{60000};
+  /// A request's bytes must all arrive within this time of its first byte (default 1 s: a
+  /// frame is at most 260 bytes); otherwise the connection is closed. 0 = no limit.
+  std::chrono::milliseconds frame_timeout{1000};
+  /// With every slot taken, a new connection replaces the client that has gone longest without a
+  /// complete request, if that is at least this long (default 0.5 s). 0 = never replace.
+  std::chrono::milliseconds evict_idle_after{500};
   /// Must match the bank's RegisterMapOptions; the constructor checks (it is here because
   /// integrators set it with the rest of the Modbus settings).
   cell::WordOrder float_word_order = cell::WordOrder::kAbcd;
@@ -62,6 +73,8 @@ struct ModbusServerStats {
   std::uint64_t rejected_too_many = 0;     ///< max_clients reached
   std::uint64_t dropped_bad_frame = 0;     ///< garbage or malformed MBAP header
   std::uint64_t dropped_idle = 0;          ///< idle_timeout
+  std::uint64_t dropped_slow_frame = 0;    ///< frame_timeout
+  std::uint64_t evicted = 0;               ///< slot given to a newcomer (evict_idle_after)
   std::uint64_t dropped_send_failed = 0;   ///< reply could not be sent (peer not reading / gone)
   std::uint64_t closed_by_peer = 0;
   std::uint64_t requests = 0;    ///< complete requests answered (incl. exceptions)

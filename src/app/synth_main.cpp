@@ -11,7 +11,9 @@
 #include <string_view>
 #include <vector>
 
+#include "io/errors.hpp"
 #include "sim/synth_cell.hpp"
+#include "vision/target.hpp"
 
 namespace {
 
@@ -34,6 +36,9 @@ constexpr const char* kUsage =
     "  --blur X                optical blur sigma, pixels [0.6]\n"
     "  --width N, --height N   image size; focal length scales with the width [1920 x 1200]\n"
     "  --light-on-dark         light circles on a dark board\n"
+    "  --target FILE           the board (a target.yaml) [9 x 7 asymmetric circles, 20 mm]\n"
+    "  --k1 X                  the true lens's radial distortion k1, -1..1 [-0.1]\n"
+    "  --distance-mm X         working distance camera to board [1000]\n"
     "  --mount M               eye_to_hand or eye_in_hand [eye_to_hand]\n"
     "  --threads N             image workers, 0 = all cores [0]\n"
     "  --help                  this text\n";
@@ -142,6 +147,14 @@ Arguments parseArguments(int argc, char** argv) {
     } else if (option == "--light-on-dark") {
       if (inline_value) throw UsageError("--light-on-dark takes no value");
       c.render.light_on_dark = true;
+    } else if (option == "--target") {
+      c.target = pickcell::vision::loadTargetFile(value());
+    } else if (option == "--k1") {
+      const double k1 = parseNumber(option, value(), -1.0);
+      if (k1 > 1.0) throw UsageError("--k1 expects a number in [-1, 1], got " + std::to_string(k1));
+      c.true_camera.distortion[0] = k1;
+    } else if (option == "--distance-mm") {
+      c.working_distance_mm = parseNumber(option, value(), 1.0);
     } else if (option == "--mount") {
       c.mount = parseMount(value());
     } else if (option == "--threads") {
@@ -174,6 +187,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "pickcell-synth: %s\n", e.what());
     return 2;
   } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "pickcell-synth: %s\n", e.what());
+    return 2;
+  } catch (const pickcell::InputError& e) {
     std::fprintf(stderr, "pickcell-synth: %s\n", e.what());
     return 2;
   }

@@ -66,20 +66,24 @@ class ViewReprojectionResidual {
   /// (eye-in-hand): the transform between the two unknowns in the chain.
   ViewReprojectionResidual(bool eye_in_hand, const geometry::Transform& recorded_robot,
                            std::vector<Eigen::Vector3d> object_points,
-                           std::vector<Eigen::Vector2d> observed, double pixel_sigma)
+                           std::vector<Eigen::Vector2d> observed, double pixel_sigma,
+                           double circle_radius_mm = 0)
       : eye_in_hand_(eye_in_hand),
         recorded_rotation_(recorded_robot.linear()),
         recorded_translation_(recorded_robot.translation()),
         object_points_(std::move(object_points)),
         observed_(std::move(observed)),
-        inverse_sigma_(1.0 / pixel_sigma) {}
+        inverse_sigma_(1.0 / pixel_sigma),
+        circle_radius_sq_(circle_radius_mm * circle_radius_mm) {}
 
   /// The cost function (caller owns it; a ceres::Problem takes ownership).
   static Cost* Create(bool eye_in_hand, const geometry::Transform& recorded_robot,
                       std::vector<Eigen::Vector3d> object_points,
-                      std::vector<Eigen::Vector2d> observed, double pixel_sigma) {
-    auto* functor = new ViewReprojectionResidual(
-        eye_in_hand, recorded_robot, std::move(object_points), std::move(observed), pixel_sigma);
+                      std::vector<Eigen::Vector2d> observed, double pixel_sigma,
+                      double circle_radius_mm = 0) {
+    auto* functor =
+        new ViewReprojectionResidual(eye_in_hand, recorded_robot, std::move(object_points),
+                                     std::move(observed), pixel_sigma, circle_radius_mm);
     return new Cost(functor, functor->residualCount());
   }
 
@@ -119,6 +123,11 @@ class ViewReprojectionResidual {
       for (int row = 0; row < 3; ++row) {
         p[row] = r(row, 0) * q.x() + r(row, 1) * q.y() + r(row, 2) * q.z() + t(row);
       }
+      if (circle_radius_sq_ > 0) {
+        T dx, dy;
+        vision::circleImageCentreShift(r(2, 0), r(2, 1), p[2], circle_radius_sq_, &dx, &dy);
+        for (int row = 0; row < 3; ++row) p[row] += r(row, 0) * dx + r(row, 1) * dy;
+      }
       T pixel[2];
       vision::projectPoint(intrinsics, p, pixel);
       residual[2 * k] = (pixel[0] - observed_[k].x()) * inverse_sigma_;
@@ -141,6 +150,7 @@ class ViewReprojectionResidual {
   std::vector<Eigen::Vector3d> object_points_;
   std::vector<Eigen::Vector2d> observed_;
   double inverse_sigma_;
+  double circle_radius_sq_;  ///< mm^2; 0: point features (see vision::circleImageCentreShift)
 };
 
 /// A view's pixel residuals as a function of its pose correction alone, every other block held

@@ -152,6 +152,9 @@ std::string optionsProblem(const Options& options) {
       !(options.outlier_sigma > 0)) {
     return "pixel_sigma and outlier_sigma must be positive, robot sigmas non-negative";
   }
+  if (!(options.circle_radius_mm >= 0) || !std::isfinite(options.circle_radius_mm)) {
+    return "circle_radius_mm must be >= 0 and finite";
+  }
   return {};
 }
 
@@ -426,6 +429,7 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
   }
   // 1. Usable samples, in a canonical order, with rotations about two non-parallel axes.
   std::vector<View> views = usableViews(object_points, samples, &result.samples);
+  for (View& view : views) view.circle_radius_mm = options.circle_radius_mm;
   const int needed = samplesNeeded(options);
   if (static_cast<int>(views.size()) < needed) {
     return finish(Status::kTooFewSamples,

@@ -78,6 +78,11 @@ struct Options {
   /// Refine k3 with kRefine/kEstimate. Off by default: k3 is poorly observed unless the views
   /// fill the image corners, and a free k3 then trades against k1/k2.
   bool refine_k3 = false;
+  /// Circle-grid targets: the circles' radius (mm). The residuals then compare each detected
+  /// centre with the centre of the circle's predicted image, which perspective moves off the
+  /// projected centre (vision::circleImageCentreShift); leaving it out biases the camera's
+  /// depth by about 0.1 mm at 1 m. 0 (the default): point features (chessboards, tags).
+  double circle_radius_mm = 0;
   int max_iterations = 100;  ///< per Ceres solve
   int threads = 0;           ///< 0: all cores
   /// When set and it becomes true, the running solve stops at its next iteration and

@@ -10,10 +10,12 @@
 #include <thread>
 #include <utility>
 
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/core/mat.hpp>
 
 #include "calibration/report.hpp"
 #include "io/errors.hpp"
+#include "vision/image_io.hpp"
+#include "vision/pnp.hpp"
 
 namespace pickcell::calibration {
 namespace {
@@ -24,11 +26,44 @@ struct Loaded {
   vision::Detection detection;
   ImageSize size;
   bool read = false;
-  std::string error;  ///< an exception from the detector, if any
+  bool reused = false;  ///< taken from the detections file
+  std::uint64_t bytes = 0;
+  std::uint64_t hash = 0;
+  std::string error;  ///< what went wrong reading or detecting, if anything
 };
 
+// Reads one image and detects the target, or takes the cached detection of the same bytes.
+void loadOne(const DatasetEntry& entry, const vision::TargetSpec& target,
+             const DetectionCache* cache, Loaded& out) {
+  try {
+    const std::string bytes = vision::readImageFile(entry.image);
+    if (cache != nullptr) {
+      out.bytes = bytes.size();
+      out.hash = fnv1a64(bytes);
+      if (const CachedImage* hit = cache->find(out.bytes, out.hash)) {
+        out.read = out.reused = true;
+        out.size = {hit->width, hit->height};
+        out.detection = hit->detection;
+        return;
+      }
+    }
+    const cv::Mat gray = vision::decodeGrayImage(bytes, entry.image);
+    out.read = true;
+    out.size = {gray.cols, gray.rows};
+    out.detection = vision::detectTarget(gray, target);
+  } catch (const InputError& e) {
+    std::error_code ec;
+    out.error = "cannot read image " + std::string(e.what()) +
+                (fs::exists(entry.image, ec) ? ""
+                                             : " (paths are relative to the dataset directory)");
+  } catch (const std::exception& e) {
+    out.error = "'" + entry.image.string() + "': " + e.what();
+  }
+}
+
 // Loads and detects every image on `threads` workers (the calling thread is one of them).
-std::vector<Loaded> loadAndDetect(const Dataset& dataset, std::ostream* progress, int threads) {
+std::vector<Loaded> loadAndDetect(const Dataset& dataset, const DetectionCache* cache,
+                                  std::ostream* progress, int threads) {
   const std::size_t n = dataset.entries.size();
   std::vector<Loaded> loaded(n);
   std::atomic<std::size_t> next{0};
@@ -37,17 +72,7 @@ std::vector<Loaded> loadAndDetect(const Dataset& dataset, std::ostream* progress
 
   const auto work = [&] {
     for (std::size_t i = next++; i < n; i = next++) {
-      Loaded& out = loaded[i];
-      try {
-        const cv::Mat gray = cv::imread(dataset.entries[i].image.string(), cv::IMREAD_GRAYSCALE);
-        if (!gray.empty()) {
-          out.read = true;
-          out.size = {gray.cols, gray.rows};
-          out.detection = vision::detectTarget(gray, dataset.target);
-        }
-      } catch (const std::exception& e) {
-        out.error = e.what();
-      }
+      loadOne(dataset.entries[i], dataset.target, cache, loaded[i]);
       const std::size_t count = ++done;
       if (progress != nullptr) {
         const std::lock_guard<std::mutex> lock(progress_mutex);
@@ -64,6 +89,18 @@ std::vector<Loaded> loadAndDetect(const Dataset& dataset, std::ostream* progress
   for (auto& t : pool) t.join();
   if (progress != nullptr && n > 0) *progress << "\n";
   return loaded;
+}
+
+// The detections of this run, in dataset order, for the detections file.
+void refillCache(const Dataset& dataset, const std::vector<Loaded>& loaded,
+                 DetectionCache& cache) {
+  std::vector<CachedImage> images;
+  for (std::size_t i = 0; i < loaded.size(); ++i) {
+    const Loaded& l = loaded[i];
+    images.push_back({dataset.entries[i].image_text, dataset.entries[i].image.string(), l.bytes,
+                      l.hash, l.size.width, l.size.height, l.detection});
+  }
+  cache.images = std::move(images);
 }
 
 void recordSampleReport(const SampleReport& rep, SampleRecord* s) {
@@ -86,24 +123,16 @@ std::optional<ImageSize> cameraSize(const vision::CameraIntrinsics& camera) {
 }
 
 DetectionRun detectAll(const Dataset& dataset, std::optional<ImageSize> expected,
-                       const std::string& expected_source, std::ostream* progress, int threads) {
-  const std::vector<Loaded> loaded = loadAndDetect(dataset, progress, threads);
+                       const std::string& expected_source, std::ostream* progress, int threads,
+                       DetectionCache* cache) {
+  const std::vector<Loaded> loaded = loadAndDetect(dataset, cache, progress, threads);
   DetectionRun run;
   std::optional<ImageSize> common = expected;
   std::string common_source = expected_source;
   for (std::size_t i = 0; i < loaded.size(); ++i) {
     const auto& entry = dataset.entries[i];
     const Loaded& l = loaded[i];
-    if (!l.error.empty()) {
-      throw InputError(dataset.poses_file, entry.line, "image",
-                       "'" + entry.image.string() + "': " + l.error);
-    }
-    if (!l.read) {
-      throw InputError(dataset.poses_file, entry.line, "image",
-                       "cannot read image '" + entry.image.string() +
-                           "' (missing or not an image file; paths are relative to the dataset "
-                           "directory)");
-    }
+    if (!l.error.empty()) throw InputError(dataset.poses_file, entry.line, "image", l.error);
     if (!common) {
       common = l.size;
       common_source = "the first image";
@@ -115,8 +144,10 @@ DetectionRun detectAll(const Dataset& dataset, std::optional<ImageSize> expected
                            " (" + common_source + ")");
     }
     run.detections.push_back(l.detection);
+    run.reused += l.reused ? 1 : 0;
   }
   if (common) run.size = *common;
+  if (cache != nullptr) refillCache(dataset, loaded, *cache);
   return run;
 }
 
@@ -146,6 +177,7 @@ Options solverOptions(const Dataset& dataset, IntrinsicsMode mode, const ImageSi
   Options options;
   options.mount = dataset.mount;
   options.intrinsics_mode = mode;
+  options.circle_radius_mm = vision::featureRadiusMm(dataset.target);
   if (dataset.camera) {
     options.initial_intrinsics = *dataset.camera;
   } else {

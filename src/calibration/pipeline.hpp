@@ -16,6 +16,7 @@
 
 #include "calibration/calibration_file.hpp"
 #include "calibration/dataset.hpp"
+#include "calibration/detection_cache.hpp"
 #include "calibration/handeye.hpp"
 #include "vision/camera_model.hpp"
 #include "vision/detector.hpp"
@@ -37,6 +38,7 @@ std::optional<ImageSize> cameraSize(const vision::CameraIntrinsics& camera);
 struct DetectionRun {
   std::vector<vision::Detection> detections;  ///< per dataset entry, in order
   ImageSize size;                             ///< common size of all images
+  int reused = 0;  ///< detections taken from the detections file
 };
 
 /// Reads every image (greyscale) and detects the target, on `threads` worker threads over a
@@ -44,9 +46,13 @@ struct DetectionRun {
 /// An image that cannot be read, or whose size differs from `expected` (or from the other
 /// images), is a pickcell::InputError naming poses.csv:line and the path; `expected_source`
 /// names where `expected` came from, for that message. `progress` (may be null) gets a one-line
-/// counter, for terminals.
+/// counter, for terminals. With a `cache` (may be null; its key must be detectionKey() of the
+/// dataset and vision::DetectorOptions{}, the options used here), an image whose bytes it holds
+/// is not decoded nor detected again; afterwards the cache holds this run's images (write it
+/// with writeDetectionCache) and DetectionRun::reused says how many came from it.
 DetectionRun detectAll(const Dataset& dataset, std::optional<ImageSize> expected,
-                       const std::string& expected_source, std::ostream* progress, int threads = 0);
+                       const std::string& expected_source, std::ostream* progress, int threads = 0,
+                       DetectionCache* cache = nullptr);
 
 /// The calibration samples for the detected entries (input order); `index` (may be null) gets,
 /// per sample, its entry index.

@@ -32,7 +32,8 @@ constexpr double kMinSeparationDeg = 2.0;
 // appear (detector.hpp): x imaged within 70 (25) deg of image right; 5 deg kept for perspective.
 double imagedXLimitDeg(const vision::TargetSpec& target) {
   using vision::TargetType;
-  if (target.type == TargetType::kAprilTag) return 180;
+  // Identified corners (tags, ChArUco markers) carry their orientation: any turn is fine.
+  if (target.type == TargetType::kAprilTag || target.type == TargetType::kCharuco) return 180;
   if (target.type == TargetType::kCirclesAsymmetric) return target.rows % 2 == 1 ? 180 : 65;
   return target.rows == target.cols ? 20 : 65;
 }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <utility>
+#include <vector>
 
 #include "calibration/dataset.hpp"
 #include "geometry/pose_convention.hpp"
@@ -13,6 +15,10 @@ namespace {
 
 // The calibration file: top-level keys and their values are blocks, anything deeper one line.
 constexpr int kCalibrationBlockLevels = 2;
+// The summary says how many images were lost, and why, from this share of the dataset on (a
+// fifth: beyond that the views left may no longer cover the depth and tilts planned).
+constexpr double kLostViewsShare = 0.2;
+constexpr std::size_t kLostViewsReasons = 3;  ///< the most common reasons listed
 
 Document xyzRpyValue(const geometry::Transform& a_T_b) {
   const geometry::XyzRpy p = geometry::toXyzMmRpyDeg(a_T_b);
@@ -63,6 +69,85 @@ std::string poseLine(const geometry::Transform& a_T_b) {
   return "x " + fixed(p.x_mm, 3) + "  y " + fixed(p.y_mm, 3) + "  z " + fixed(p.z_mm, 3) +
          " mm   roll " + fixed(p.roll_deg, 4) + "  pitch " + fixed(p.pitch_deg, 4) + "  yaw " +
          fixed(p.yaw_deg, 4) + " deg";
+}
+
+
+// The reason's general part: up to the first ';' or '(' (per-image details follow those).
+std::string reasonKind(const std::string& reason) {
+  const std::size_t end = reason.find_first_of(";(");
+  std::string kind = reason.substr(0, end);
+  while (!kind.empty() && kind.back() == ' ') kind.pop_back();
+  return kind.empty() ? reason : kind;
+}
+
+// Columns: the image name, status, then numbers right-aligned in columns as wide as their widest
+// value or heading, always two spaces apart, so no value can run into the next.
+std::string sampleTable(const std::vector<SampleRecord>& samples) {
+  const std::vector<std::string> headings = {"rms_px", "max_px", "corr_mm", "corr_deg", "sigma"};
+  std::vector<std::vector<std::string>> cells;
+  std::vector<std::size_t> widths;
+  for (const auto& h : headings) widths.push_back(h.size());
+  std::size_t name_width = 5;
+  for (const auto& s : samples) {
+    name_width = std::max(name_width, s.image.size());
+    cells.push_back({fixed(s.rms_px, 3), fixed(s.max_px, 3), fixed(s.correction_mm, 3),
+                     fixed(s.correction_deg, 4), fixed(s.error_sigma, 2)});
+    if (s.status == SampleStatus::kRejected) continue;
+    for (std::size_t c = 0; c < widths.size(); ++c) {
+      widths[c] = std::max(widths[c], cells.back()[c].size());
+    }
+  }
+  std::string out = "\n  " + pad("image", name_width) + "  " + pad("status", 8);
+  for (std::size_t c = 0; c < widths.size(); ++c) out += "  " + padLeft(headings[c], widths[c]);
+  out += "\n";
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const auto& s = samples[i];
+    out += "  " + pad(s.image, name_width) + "  " + pad(std::string(sampleStatusName(s.status)), 8);
+    if (s.status == SampleStatus::kRejected) {
+      out += "  " + s.reason + "\n";
+      continue;
+    }
+    for (std::size_t c = 0; c < widths.size(); ++c) out += "  " + padLeft(cells[i][c], widths[c]);
+    if (!s.reason.empty()) out += "  " + s.reason;
+    out += "\n";
+  }
+  return out;
+}
+
+// When many images were not detected, how many and why, near the top where it is seen.
+std::string lostViews(const CalibrationRecord& r) {
+  std::vector<std::pair<std::string, int>> kinds;  // in order of first appearance
+  int lost = 0;
+  for (const auto& s : r.samples) {
+    if (s.status != SampleStatus::kRejected) continue;
+    ++lost;
+    const std::string kind = reasonKind(s.reason);
+    auto it = std::find_if(kinds.begin(), kinds.end(), [&](const auto& k) { return k.first == kind; });
+    if (it == kinds.end()) {
+      kinds.emplace_back(kind, 1);
+    } else {
+      ++it->second;
+    }
+  }
+  if (r.total <= 0 || lost < kLostViewsShare * r.total) return "";
+  std::stable_sort(kinds.begin(), kinds.end(),
+                   [](const auto& a, const auto& b) { return a.second > b.second; });
+  std::string out = "  NOT USED         " + std::to_string(lost) + " of " + std::to_string(r.total) +
+                    " images (" + fixed(100.0 * lost / r.total, 0) +
+                    " %) were not detected; the result rests on the other " +
+                    std::to_string(r.total - lost) + ":\n";
+  const std::size_t shown = std::min<std::size_t>(kinds.size(), kLostViewsReasons);
+  for (std::size_t k = 0; k < shown; ++k) {
+    out += "                   " + padLeft(std::to_string(kinds[k].second), 4) + " x " +
+           kinds[k].first + "\n";
+  }
+  if (kinds.size() > shown) {
+    int others = 0;
+    for (std::size_t k = shown; k < kinds.size(); ++k) others += kinds[k].second;
+    out += "                   " + padLeft(std::to_string(others), 4) + " x other reasons (" +
+           "see the table below)\n";
+  }
+  return out;
 }
 
 }  // namespace
@@ -150,6 +235,7 @@ std::string calibrationSummary(const CalibrationRecord& r) {
   out += "  samples          " + std::to_string(r.total) + " total, " + std::to_string(r.detected) +
          " detected, " + std::to_string(r.used) + " used, " + std::to_string(r.outliers) +
          " outliers\n";
+  out += lostViews(r);
   out += "  " + pad(std::string(cameraKey(r.mount)), 17) + poseLine(r.robot_T_camera) + "\n";
   if (r.camera_sigma_mm > 0 || r.camera_sigma_deg > 0) {
     out += "  " + pad("  1-sigma", 17) + fixed(r.camera_sigma_mm, 3) + " mm, " +
@@ -173,22 +259,7 @@ std::string calibrationSummary(const CalibrationRecord& r) {
     if (covariance->available) out += "\n" + formatCovariance(*covariance);
   }
 
-  std::size_t name_width = 5;
-  for (const auto& s : r.samples) name_width = std::max(name_width, s.image.size());
-  out +=
-      "\n  " + pad("image", name_width) + "  status    rms_px  max_px  corr_mm  corr_deg  sigma\n";
-  for (const auto& s : r.samples) {
-    out += "  " + pad(s.image, name_width) + "  " + pad(std::string(sampleStatusName(s.status)), 8);
-    if (s.status == SampleStatus::kRejected) {
-      out += "  " + s.reason + "\n";
-      continue;
-    }
-    out += padLeft(fixed(s.rms_px, 3), 8) + padLeft(fixed(s.max_px, 3), 8) +
-           padLeft(fixed(s.correction_mm, 3), 9) + padLeft(fixed(s.correction_deg, 4), 10) +
-           padLeft(fixed(s.error_sigma, 2), 7);
-    if (!s.reason.empty()) out += "  " + s.reason;
-    out += "\n";
-  }
+  out += sampleTable(r.samples);
   return out;
 }
 

@@ -19,7 +19,7 @@ ViewCost* makeViewCost(Mount mount, const View& view, double pixel_sigma) {
   return ViewReprojectionResidual::Create(
       mount == Mount::kEyeInHand,
       mount == Mount::kEyeToHand ? view.base_T_flange : view.base_T_flange.inverse(),
-      view.object_points, view.image_points, pixel_sigma);
+      view.object_points, view.image_points, pixel_sigma, view.circle_radius_mm);
 }
 
 void storeTransform(const geometry::Transform& t, std::array<double, 4>* q,

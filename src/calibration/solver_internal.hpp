@@ -26,6 +26,9 @@ struct View {
   std::vector<Eigen::Vector3d> object_points;
   std::vector<Eigen::Vector2d> image_points;
   geometry::Transform camera_T_target = geometry::Transform::Identity();  ///< by PnP
+  /// Circle targets: the circles' radius (mm), so that the image centre of each circle is
+  /// predicted rather than the projected centre (vision::circleImageCentreShift). 0: points.
+  double circle_radius_mm = 0;
 };
 
 /// camera_T_target of every view by planar PnP (IPPE, then Levenberg-Marquardt). False with a

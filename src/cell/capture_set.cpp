@@ -19,32 +19,11 @@ namespace pickcell::cell {
 namespace {
 
 namespace fs = std::filesystem;
-using io::Document;
 
 // The same tolerance for "the same pose" as a robot's repeatability is far coarser than: two
 // captures this close carry no new information and would make the solve's views identical.
 constexpr double kSamePoseMm = 1e-3;
 constexpr double kSamePoseDeg = 1e-3;
-
-Document targetDocument(const vision::TargetSpec& target) {
-  Document doc{{"type", std::string(vision::targetTypeName(target.type))}};
-  if (target.type != vision::TargetType::kAprilTag) {
-    doc["rows"] = target.rows;
-    doc["cols"] = target.cols;
-    doc["spacing_mm"] = target.spacing_mm;
-    if (target.diameter_mm > 0) doc["diameter_mm"] = target.diameter_mm;
-    return doc;
-  }
-  doc["family"] = target.family;
-  Document tags = Document::array();
-  for (const auto& tag : target.tags) {
-    tags.push_back({{"id", tag.id},
-                    {"size_mm", tag.size_mm},
-                    {"matrix", calibration::report::transformValue(tag.board_T_tag)["matrix"]}});
-  }
-  doc["tags"] = std::move(tags);
-  return doc;
-}
 
 std::string readText(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -71,10 +50,6 @@ std::string imageName(std::size_t number) {
 
 }  // namespace
 
-std::string targetYaml(const vision::TargetSpec& target) {
-  return io::yaml_write::toYaml(targetDocument(target), 2);
-}
-
 CaptureSet::CaptureSet(fs::path directory, vision::TargetSpec target,
                        vision::CameraIntrinsics camera)
     : directory_(std::move(directory)), target_(std::move(target)), camera_(camera) {
@@ -84,7 +59,7 @@ CaptureSet::CaptureSet(fs::path directory, vision::TargetSpec target,
       readText(directory_ / "poses.csv") != posesText()) {
     load();
     // Samples of another board or lens must not be solved with this one: keep them apart.
-    if (readText(directory_ / "target.yaml") != targetYaml(target_) ||
+    if (readText(directory_ / "target.yaml") != vision::targetYaml(target_) ||
         readText(directory_ / "camera.yaml") != cameraYaml()) {
       archived_at_open_ = archive();
     }
@@ -95,7 +70,7 @@ CaptureSet::CaptureSet(fs::path directory, vision::TargetSpec target,
 
 void CaptureSet::create() {
   io::createDirectoriesDurably(directory_ / "images");
-  io::writeFileAtomically(directory_ / "target.yaml", targetYaml(target_));
+  io::writeFileAtomically(directory_ / "target.yaml", vision::targetYaml(target_));
   io::writeFileAtomically(directory_ / "camera.yaml", cameraYaml());
   io::writeFileAtomically(directory_ / "dataset.yaml",
                           "# Recorded by pickcelld capture_sample (eye-to-hand).\n"

@@ -64,7 +64,4 @@ class CaptureSet {
   std::filesystem::path archived_at_open_;
 };
 
-/// The target as target.yaml text (its keys, README "The dataset").
-std::string targetYaml(const vision::TargetSpec& target);
-
 }  // namespace pickcell::cell

@@ -96,7 +96,8 @@ Located grabAndLocate(FrameSource& frames, const LocateSpec& spec) {
   if (!grabFrame(frames, spec, out) || !detect(spec, out)) return out;
   const auto pnp_start = Clock::now();
   const vision::PnpResult pnp =
-      vision::estimatePose(*spec.camera, *spec.object_points, out.detection);
+      vision::estimatePose(*spec.camera, *spec.object_points, out.detection,
+                           vision::featureRadiusMm(*spec.target));
   out.pnp_ms = msSince(pnp_start);
   out.code = ResultCode::kPoorDetection;
   if (!pnp.ok) {

@@ -50,7 +50,13 @@ ModbusException RegisterBank::plcRead(std::uint16_t address, std::uint16_t count
   }
   const std::lock_guard lock(mutex_);
   std::copy_n(words_.begin() + address, count, out.begin());
+  if (address <= reg::kResponseId && reg::kResponseId < end) result_unread_ = false;
   return ModbusException::kNone;
+}
+
+bool RegisterBank::resultUnread() const {
+  const std::lock_guard lock(mutex_);
+  return result_unread_;
 }
 
 ModbusException RegisterBank::plcWrite(std::uint16_t address,
@@ -202,6 +208,7 @@ PublishOutcome RegisterBank::publishResult(const CycleResult& result, CellState 
       static_cast<std::uint16_t>(std::min<std::uint32_t>(result.cycle_time_ms, 0xFFFF));
   putRealLocked(reg::kReprojectionRms, encodable ? rms.words : Words{});
   words_[reg::kResponseId] = result.response_id;
+  result_unread_ = true;
   words_[reg::kState] = static_cast<std::uint16_t>(next_state);
   if (next_state != CellState::kFault && next_state != CellState::kBooting) {
     words_[reg::kFaultCode] = 0;

@@ -94,6 +94,10 @@ class RegisterBank {
   /// information for the PLC, never a setpoint.
   void publishCommissioning(const CommissioningRegisters& values);
 
+  /// True from a publishResult() until a PLC read covers response_id: the answer has not been
+  /// seen yet (a stopping daemon keeps serving until it has).
+  bool resultUnread() const;
+
   /// A copy of registers [0, reg::kAddressSpan) (unmapped ones read 0); for tests and logs.
   std::vector<std::uint16_t> snapshot() const;
 
@@ -113,6 +117,7 @@ class RegisterBank {
   mutable std::condition_variable request_changed_;
   std::array<std::uint16_t, reg::kAddressSpan> words_{};
   std::uint64_t generation_ = 0;
+  mutable bool result_unread_ = false;  // see resultUnread(); a read is logically const
   std::uint64_t wake_count_ = 0;
 };
 

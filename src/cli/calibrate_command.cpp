@@ -4,6 +4,7 @@
 
 #include "cli/cli.hpp"
 #include "cli/commands.hpp"
+#include "cli/detections.hpp"
 #include "calibration/calibration_file.hpp"
 #include "calibration/dataset.hpp"
 #include "calibration/pipeline.hpp"
@@ -18,7 +19,6 @@ namespace {
 namespace fs = std::filesystem;
 using calibration::cameraSize;
 using calibration::Dataset;
-using calibration::detectAll;
 using calibration::DetectionRun;
 using calibration::failureText;
 using calibration::IntrinsicsMode;
@@ -75,8 +75,10 @@ void checkSample(const vision::CameraIntrinsics& camera,
                  const std::vector<Eigen::Vector3d>& object_points,
                  const vision::Detection& detection, calibration::Mount mount,
                  const geometry::Transform& robot_T_camera,
-                 const geometry::Transform& robot_T_target, calibration::VerifiedSample& out) {
-  const vision::PnpResult pnp = vision::estimatePose(camera, object_points, detection);
+                 const geometry::Transform& robot_T_target, double circle_radius_mm,
+                 calibration::VerifiedSample& out) {
+  const vision::PnpResult pnp =
+      vision::estimatePose(camera, object_points, detection, circle_radius_mm);
   if (!pnp.ok) {
     out.reason = "pose from the image failed: " + pnp.failure;
     return;
@@ -123,9 +125,10 @@ int verifyHoldout(const Dataset& dataset, const std::string& calibration_path, b
                          " is an " + std::string(calibration::mountName(cal.mount)) +
                          " calibration");
   }
-  const DetectionRun run =
-      detectAll(dataset, cameraSize(cal.camera), "the camera in " + calibration_path,
-                console.err_is_terminal ? &console.err : nullptr);
+  const DetectionRun run = detectWithCache(
+      dataset, cameraSize(cal.camera), "the camera in " + calibration_path,
+      {calibration::detectionCachePath(calibration_path), datasetDetectionsFile(dataset)},
+      datasetDetectionsFile(dataset), console);
   listRejected(dataset, run, console.err);
 
   // A check on the calibration's own samples says little: warn.
@@ -154,16 +157,16 @@ int verifyHoldout(const Dataset& dataset, const std::string& calibration_path, b
   for (std::size_t i = 0; i < report.samples.size(); ++i) {
     if (!run.detections[i].found) continue;
     checkSample(cal.camera, points, run.detections[i], cal.mount, cal.robot_T_camera,
-                cal.robot_T_target, report.samples[i]);
+                cal.robot_T_target, vision::featureRadiusMm(dataset.target), report.samples[i]);
   }
   return printVerifyReport(report, json, console);
 }
 
 int verifyLeaveOneOut(const Dataset& dataset, IntrinsicsMode mode, bool json,
                       const Console& console) {
-  const DetectionRun run =
-      detectAll(dataset, dataset.camera ? cameraSize(*dataset.camera) : std::nullopt, "camera.yaml",
-                console.err_is_terminal ? &console.err : nullptr);
+  const DetectionRun run = detectWithCache(
+      dataset, dataset.camera ? cameraSize(*dataset.camera) : std::nullopt, "camera.yaml",
+      {datasetDetectionsFile(dataset)}, datasetDetectionsFile(dataset), console);
   listRejected(dataset, run, console.err);
   std::vector<int> index;
   const std::vector<calibration::Sample> samples = samplesFrom(dataset, run, &index);
@@ -195,7 +198,8 @@ int verifyLeaveOneOut(const Dataset& dataset, IntrinsicsMode mode, bool json,
       continue;
     }
     checkSample(result.camera, points, run.detections[static_cast<std::size_t>(index[k])],
-                dataset.mount, result.robot_T_camera, result.robot_T_target, out);
+                dataset.mount, result.robot_T_camera, result.robot_T_target,
+                vision::featureRadiusMm(dataset.target), out);
   }
   if (console.err_is_terminal) console.err << "\n";
   return printVerifyReport(report, json, console);
@@ -237,9 +241,11 @@ int runCalibrate(const std::vector<std::string>& args, const Console& console) {
     }
   }
 
-  const DetectionRun run =
-      detectAll(dataset, dataset.camera ? cameraSize(*dataset.camera) : std::nullopt, "camera.yaml",
-                console.err_is_terminal ? &console.err : nullptr);
+  // The detections go beside the calibration file; the dataset's default ones are reused too.
+  const fs::path detections_file = calibration::detectionCachePath(out_path);
+  const DetectionRun run = detectWithCache(
+      dataset, dataset.camera ? cameraSize(*dataset.camera) : std::nullopt, "camera.yaml",
+      {detections_file, datasetDetectionsFile(dataset)}, detections_file, console);
   listRejected(dataset, run, console.err);
   std::vector<int> index;
   const std::vector<calibration::Sample> samples = samplesFrom(dataset, run, &index);

@@ -20,6 +20,7 @@ int runCalibrate(const std::vector<std::string>& args, const Console& console);
 int runVerify(const std::vector<std::string>& args, const Console& console);
 int runImportVisp(const std::vector<std::string>& args, const Console& console);
 int runPlan(const std::vector<std::string>& args, const Console& console);
+int runDetect(const std::vector<std::string>& args, const Console& console);
 
 /// The whole tool: `args` without the program name. Never throws.
 int run(const std::vector<std::string>& args, const Console& console);
@@ -30,5 +31,6 @@ std::string calibrateUsage();
 std::string verifyUsage();
 std::string importVispUsage();
 std::string planUsage();
+std::string detectUsage();
 
 }  // namespace pickcell::cli

@@ -139,7 +139,7 @@ std::optional<int> findTagId(const std::vector<VispSample>& samples, const std::
   for (const auto& s : samples) images.push_back(s.image.string());
   std::string unreadable;
   const auto votes = countAprilTagIds(images, family, &unreadable);
-  if (!unreadable.empty()) throw InputError(unreadable, 0, "", "cannot be read as an image");
+  if (!unreadable.empty()) throw InputError("", 0, "", unreadable);  // names the file
   if (!votes || votes->empty()) return std::nullopt;
   if (votes->size() > 1) {
     err << "pickcell: warning: several tag ids in the images; using the most frequent\n";

@@ -23,6 +23,7 @@ int run(const std::vector<std::string>& args, const Console& console) {
     if (command == "verify") return runVerify(rest, console);
     if (command == "import-visp") return runImportVisp(rest, console);
     if (command == "plan") return runPlan(rest, console);
+    if (command == "detect") return runDetect(rest, console);
     if (command == "registers") return runRegisters(rest, console);
     console.err << "pickcell: error: unknown command '" << command << "'\n\n" << mainUsage();
     return kExitBadInput;

@@ -10,6 +10,7 @@ Camera-to-robot calibration for a vision-guided picking cell.
 commands:
   calibrate DATASET     calibrate camera and robot from a dataset directory
   verify DATASET        check a calibration on samples it was not computed from
+  detect DATASET        export the detected points and each view's camera_T_target
   import-visp SRC OUT   convert ViSP's hand-eye example data into a dataset directory
   plan                  plan the robot poses to record for an eye-to-hand calibration
   registers             print the Modbus register map and result codes for the PLC
@@ -33,6 +34,10 @@ options:
                     estimate: estimate from the same images. Default: fixed if camera.yaml says
                     calibrated: true, refine if calibrated: false, estimate without camera.yaml
   --json            print the result as JSON on stdout instead of the summary table
+
+The detections are kept in FILE's name with .detections.json (default
+DATASET/calibration.detections.json); verify, detect and later runs reuse an image's detection
+while its bytes, target.yaml and the pickcell build are unchanged, and say how many they reused.
 )";
 }
 
@@ -51,6 +56,21 @@ options:
   --leave-one-out     calibrate without sample k and check on sample k, for every k (for small
                       sets); --intrinsics as for calibrate
   --json              print {"samples", "skipped", "max_abs", "rms", ...} as JSON on stdout
+)";
+}
+
+std::string detectUsage() {
+  return R"(usage: pickcell detect DATASET [--json]
+
+Detects the target in every image of DATASET (or reuses DATASET/calibration.detections.json, see
+calibrate) and, with camera.yaml, solves each view's camera_T_target by PnP (without camera.yaml:
+the points only). Prints one line per image: found or why not, the number of points, the PnP RMS.
+Exit code 1 when the target is found in no image.
+
+options:
+  --json   {format: "pickcell-detect-1", dataset, camera, found, total, images: [{image, found,
+           failure, image_points: [[u, v], ...] (px), object_indices, object_points_mm:
+           [[x, y, z], ...] (target frame), camera_T_target: 4x4 rows (mm) or null, rms_px}]}
 )";
 }
 

@@ -18,7 +18,8 @@ std::optional<vision::CameraIntrinsics> readVispCameraXml(const std::string& pat
                                                           const std::string& name);
 
 /// How many times each tag id of `family` is seen across the greyscale images. nullopt when
-/// ViSP does not know the family. An image that cannot be read is returned in `unreadable`.
+/// ViSP does not know the family. For an image that cannot be read, `unreadable` gets the
+/// loader's message (naming the file and why) and the votes so far are returned.
 std::optional<std::map<int, int>> countAprilTagIds(const std::vector<std::string>& images,
                                                    const std::string& family,
                                                    std::string* unreadable);

@@ -3,10 +3,11 @@
 
 #include <visp3/core/vpCameraParameters.h>
 #include <visp3/core/vpXmlParserCamera.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "cli/visp_io.hpp"
+#include "io/errors.hpp"
 #include "vision/detector.hpp"
+#include "vision/image_io.hpp"
 
 namespace pickcell::cli {
 
@@ -46,9 +47,11 @@ std::optional<std::map<int, int>> countAprilTagIds(const std::vector<std::string
                                                    std::string* unreadable) {
   std::map<int, int> votes;
   for (const auto& path : images) {
-    const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
-    if (gray.empty()) {
-      if (unreadable != nullptr) *unreadable = path;
+    cv::Mat gray;
+    try {
+      gray = vision::loadGrayImage(path);
+    } catch (const InputError& e) {
+      if (unreadable != nullptr) *unreadable = e.what();
       return votes;
     }
     const auto ids = vision::detectAprilTagIds(gray, family);

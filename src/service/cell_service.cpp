@@ -1,7 +1,9 @@
 #include "service/cell_service.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <thread>
 
 #include "cell/pick_chain.hpp"
 #include "geometry/pose_convention.hpp"
@@ -88,7 +90,10 @@ std::string describeOutcome(const cell::CycleOutcome& outcome,
                             : "command " + std::to_string(r.command)) +
                      " job " + std::to_string(r.job) + ": " +
                      std::string(cell::resultCodeName(r.code));
-  if (r.code == cell::ResultCode::kSuccess && r.carries_setpoint) {
+  if (!outcome.published) {
+    // A newer request_id arrived while this one ran: the PLC never saw this result.
+    line += " dropped, never published (superseded by a newer request)";
+  } else if (r.code == cell::ResultCode::kSuccess && r.carries_setpoint) {
     line += " setpoint " + poseText(r.base_T_flange, convention) + " rms " +
             fixed(r.reprojection_rms_px, 3) + " px";
   } else if (!outcome.detail.empty()) {
@@ -184,9 +189,38 @@ void CellService::start() {
 void CellService::stop() {
   if (stopped_) return;
   stopped_ = true;
-  // The cycle first, so its last result is published while the PLC can still read it.
+  // The cycle first, so its last result is published while the PLC can still read it, then
+  // keep answering reads until a client has read it (or the grace period ends): a PLC polling
+  // every few milliseconds must not lose the answer of the request it is waiting for.
   if (controller_) controller_->stop();
+  if (server_ && bank_) {
+    const auto deadline = std::chrono::steady_clock::now() + kStopGrace;
+    while (bank_->resultUnread() && server_->stats().clients_now > 0 &&
+           std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    if (bank_->resultUnread() && server_->stats().clients_now > 0) {
+      log_.warning("stopping with the last result unread after " +
+                   std::to_string(kStopGrace.count()) + " ms");
+    }
+  }
   if (server_) server_->stop();
+}
+
+std::string CellService::statusLine() const {
+  const std::vector<std::uint16_t> words = bank_->snapshot();
+  const auto state = static_cast<cell::CellState>(words[cell::reg::kState]);
+  const auto fault = static_cast<cell::ResultCode>(words[cell::reg::kFaultCode]);
+  const drivers::ModbusServerStats stats = server_->stats();
+  return std::string(cell::cellStateName(state)) +
+         (state == cell::CellState::kFault ? " (" + std::string(cell::resultCodeName(fault)) + ")"
+                                           : std::string()) +
+         ", heartbeat " + std::to_string(words[cell::reg::kHeartbeat]) + ", last response_id " +
+         std::to_string(words[cell::reg::kResponseId]) + ", Modbus clients " +
+         std::to_string(stats.clients_now) + " (" + std::to_string(stats.connections_accepted) +
+         " accepted, " + std::to_string(stats.evicted) + " replaced), " +
+         std::to_string(stats.requests) + " Modbus requests (" +
+         std::to_string(stats.exceptions) + " exceptions)";
 }
 
 void CellService::onCycleDone(const cell::CycleOutcome& outcome) {

@@ -7,6 +7,7 @@
 // bank).
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 
@@ -53,6 +54,8 @@ cell::Frame::Status toFrameStatus(camera::GrabStatus status);
 
 class CellService {
  public:
+  static constexpr std::chrono::milliseconds kStopGrace{2000};
+
   /// Opens the camera and binds the Modbus port. Throws pickcell::InputError (configuration:
   /// values, files, calibration vs camera), camera::CameraError (device not available) or
   /// drivers::ModbusServerError (port in use, bad address).
@@ -63,11 +66,15 @@ class CellService {
 
   /// Starts serving the PLC and the cycle loop. Send READY=1 after this returns.
   void start();
-  /// Finishes the running cycle (its result is published), stops the loop, closes every
-  /// connection. Idempotent.
+  /// Finishes the running cycle (its result is published), keeps answering reads until a
+  /// client has read that result (at most kStopGrace; not at all with no client connected),
+  /// then closes every connection. Idempotent.
   void stop();
 
   std::uint16_t port() const { return server_->port(); }
+  /// One line for the log (SIGUSR1): state, fault code, heartbeat, last response, Modbus
+  /// clients and request counts.
+  std::string statusLine() const;
   cell::RegisterBank& bank() { return *bank_; }
   cell::Commissioning& commissioning() { return *commissioning_; }
 

@@ -33,9 +33,12 @@ options:
   --version       print the version and exit
   -h, --help      this text
 
-Exit codes: 0 stopped by SIGTERM/SIGINT, 1 runtime failure (camera or port not available),
-2 usage or configuration error (the message names the file, line and key).
-Signals: SIGTERM/SIGINT finish the running cycle and stop.
+Exit codes: 0 stopped by SIGTERM/SIGINT/SIGQUIT, 1 runtime failure (camera or port not
+available), 2 usage or configuration error (the message names the file, line and key).
+Signals: SIGTERM, SIGINT and SIGQUIT finish the running cycle, keep answering reads until its
+result was read (at most 2 s) and stop. SIGHUP checks the configuration on disk (and the files
+it names) and logs whether a restart would load it; the running one stays in service.
+SIGUSR1 logs a status line; SIGUSR2 is logged and ignored.
 )";
 
 struct Args {
@@ -83,11 +86,13 @@ std::optional<Args> parseArgs(const std::vector<std::string>& argv, const std::s
   return args;
 }
 
+// Every signal whose default action would end the daemon silently is taken by sigwait().
 sigset_t blockStopSignals() {
   sigset_t stop_signals;
   sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGTERM);
-  sigaddset(&stop_signals, SIGINT);
+  for (const int signal_number : {SIGTERM, SIGINT, SIGQUIT, SIGHUP, SIGUSR1, SIGUSR2}) {
+    sigaddset(&stop_signals, signal_number);
+  }
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   // A PLC that drops its connection must not kill the service through a write.
   std::signal(SIGPIPE, SIG_IGN);
@@ -114,7 +119,30 @@ void logConfiguration(Logger& log, const DaemonConfig& config) {
            (config.calibration_file ? config.calibration_file->string() : std::string("none")));
 }
 
-// Runs the service until SIGTERM/SIGINT. Throws what the service's start throws.
+bool isStopSignal(int signal_number) {
+  return signal_number == SIGTERM || signal_number == SIGINT || signal_number == SIGQUIT;
+}
+
+// SIGHUP: is the configuration on disk loadable (what a restart would do)? SIGUSR1: status.
+void onOtherSignal(int signal_number, const DaemonConfig& running, const CellService& service,
+                   Logger& log) {
+  if (signal_number == SIGHUP) {
+    try {
+      const DaemonConfig on_disk = loadDaemonConfig(running.file.string());
+      log.notice("SIGHUP: configuration " + on_disk.file.string() +
+                 " loads; restart the unit to apply changes (the running one stays in service)");
+    } catch (const InputError& e) {
+      log.error(std::string("SIGHUP: configuration on disk refused, the running one stays: ") +
+                e.what());
+    }
+  } else if (signal_number == SIGUSR1) {
+    log.notice("status: " + service.statusLine());
+  } else {
+    log.notice(std::string("received ") + strsignal(signal_number) + ", ignored");
+  }
+}
+
+// Runs the service until SIGTERM/SIGINT/SIGQUIT. Throws what the service's start throws.
 int serve(const DaemonConfig& config, const sigset_t& stop_signals, Logger& log,
           Notifier& notifier) {
   CellService service(config, log, notifier);
@@ -122,7 +150,10 @@ int serve(const DaemonConfig& config, const sigset_t& stop_signals, Logger& log,
   // Camera open and port listening: now clients can connect and the unit may count as up.
   notifier.ready();
   log.notice("pickcelld ready, Modbus port " + std::to_string(service.port()));
-  const int signal_number = waitForStopSignal(stop_signals);
+  int signal_number = 0;
+  while (!isStopSignal(signal_number = waitForStopSignal(stop_signals))) {
+    onOtherSignal(signal_number, config, service, log);
+  }
   log.notice(std::string("received ") + strsignal(signal_number) +
              ", finishing the running cycle and stopping");
   notifier.stopping();

@@ -52,7 +52,7 @@ bool validIpv4(const std::string& text) {
 
 ModbusSettings parseModbus(const MapReader& map) {
   map.allowOnly({"bind", "port", "allowed_clients", "max_clients", "idle_timeout_ms",
-                 "float_word_order", "value_encoding", "pose_convention", "heartbeat_period_ms"});
+                 "frame_timeout_ms", "evict_idle_after_ms", "float_word_order", "value_encoding", "pose_convention", "heartbeat_period_ms"});
   ModbusSettings m;
   m.bind = map.optionalText("bind").value_or(m.bind);
   if (!validIpv4(m.bind)) {
@@ -78,6 +78,8 @@ ModbusSettings parseModbus(const MapReader& map) {
   }
   m.max_clients = intIn(map, "max_clients", m.max_clients, 1, 64);
   m.idle_timeout_ms = intIn(map, "idle_timeout_ms", m.idle_timeout_ms, 0, 86400000);
+  m.frame_timeout_ms = intIn(map, "frame_timeout_ms", m.frame_timeout_ms, 0, 60000);
+  m.evict_idle_after_ms = intIn(map, "evict_idle_after_ms", m.evict_idle_after_ms, 0, 86400000);
   const cell::RegisterMapOptions options = cell::parseRegisterMapOptions(map);
   m.float_word_order = options.word_order;
   m.value_encoding = options.encoding;
@@ -292,6 +294,8 @@ drivers::ModbusServerConfig modbusServerConfig(const DaemonConfig& config) {
   s.allowed_clients = config.modbus.allowed_clients;
   s.max_clients = config.modbus.max_clients;
   s.idle_timeout = std::chrono::milliseconds(config.modbus.idle_timeout_ms);
+  s.frame_timeout = std::chrono::milliseconds(config.modbus.frame_timeout_ms);
+  s.evict_idle_after = std::chrono::milliseconds(config.modbus.evict_idle_after_ms);
   s.float_word_order = config.modbus.float_word_order;
   s.value_encoding = config.modbus.value_encoding;
   return s;

@@ -45,7 +45,9 @@ struct ModbusSettings {
   std::uint16_t port = 1502;       ///< 502 on a cell (needs CAP_NET_BIND_SERVICE); 0 = any free
   std::vector<std::string> allowed_clients;  ///< "a.b.c.d" or "a.b.c.d/n"; empty = any client
   int max_clients = 4;                       ///< 1..64 simultaneous connections
-  int idle_timeout_ms = 60000;               ///< close silent connections; 0 = never
+  int idle_timeout_ms = 60000;               ///< close connections without a request; 0 = never
+  int frame_timeout_ms = 1000;               ///< a request must complete this soon; 0 = no limit
+  int evict_idle_after_ms = 500;             ///< full: a newcomer replaces one idle this long
   cell::WordOrder float_word_order = cell::WordOrder::kAbcd;           ///< ABCD | CDAB
   cell::ValueEncoding value_encoding = cell::ValueEncoding::kFloat32;  ///< float32 | scaled_int32
   /// Convention of robot_* and setpoint_*: xyz_mm_rpy_deg | xyz_m_rotvec_rad | xyz_m_thetau.

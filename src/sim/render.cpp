@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "sim/render_internal.hpp"
+#include "sim/render_texture.hpp"
 
 namespace pickcell::sim {
 
@@ -36,8 +37,9 @@ void validateTarget(const TargetSpec& target) {
   if (target.type == TargetType::kAprilTag) {
     throw std::invalid_argument(
         "renderTarget: target type 'apriltag' is not supported; expected circles_asymmetric, "
-        "circles_symmetric or chessboard");
+        "circles_symmetric, chessboard or charuco");
   }
+  if (internal::isTextured(target)) internal::validateTexturedTarget(target);
   if (target.rows < 1 || target.cols < 1) {
     throw std::invalid_argument("renderTarget: " + name + " needs rows >= 1 and cols >= 1, got " +
                                 std::to_string(target.rows) + " x " + std::to_string(target.cols));
@@ -46,7 +48,7 @@ void validateTarget(const TargetSpec& target) {
     throw std::invalid_argument("renderTarget: spacing_mm must be > 0, got " +
                                 std::to_string(target.spacing_mm));
   }
-  if (target.type != TargetType::kChessboard &&
+  if (target.type != TargetType::kChessboard && !internal::isTextured(target) &&
       (!(target.diameter_mm > 0) || !std::isfinite(target.diameter_mm))) {
     throw std::invalid_argument("renderTarget: diameter_mm must be > 0 for " + name + ", got " +
                                 std::to_string(target.diameter_mm));
@@ -211,32 +213,6 @@ void validateOptions(const RenderOptions& options) {
     throw std::invalid_argument("renderTarget: blur, noise and margin must be finite numbers");
   }
 }
-
-// The board plane (z = 0 of the target frame) as seen from the camera: where the ray through a
-// normalised image point meets it.
-class BoardPlane {
- public:
-  explicit BoardPlane(const geometry::Transform& camera_T_target) {
-    // Rays are cast from the camera centre in target coordinates.
-    const geometry::Transform target_T_camera = camera_T_target.inverse();
-    rotation_ = target_T_camera.linear();
-    origin_ = target_T_camera.translation();
-  }
-
-  // False when the ray is parallel to or points away from the plane.
-  bool intersect(double x, double y, double* bx, double* by) const {
-    const Eigen::Vector3d d = rotation_.col(0) * x + rotation_.col(1) * y + rotation_.col(2);
-    if (!(d.z() * origin_.z() < 0)) return false;
-    const double s = -origin_.z() / d.z();
-    *bx = origin_.x() + s * d.x();
-    *by = origin_.y() + s * d.y();
-    return true;
-  }
-
- private:
-  Eigen::Matrix3d rotation_;
-  Eigen::Vector3d origin_;
-};
 
 // Point samples of a junction cell (chessboard corner, board corner): an N-rooks pattern, one
 // sample per sub-row and sub-column, offsets in [0, 1) across the cell.
@@ -432,7 +408,7 @@ class FrameRenderer {
   const PixelRayGrid& rays_;
   const CameraIntrinsics& camera_;
   const BoardModel board_;
-  const BoardPlane plane_;
+  const internal::BoardPlane plane_;
   const std::array<internal::Jet2, 9> params_;
   const int n_;
   const RookPattern rooks_;
@@ -482,6 +458,9 @@ BoardRectangle boardRectangle(const TargetSpec& target, const RenderOptions& opt
       r = {-extent, -extent, last_x + extent, (target.rows - 1) * s + extent};
       break;
     }
+    case TargetType::kCharuco:  // origin at the squares' outer corner (target.hpp)
+      r = {-margin, -margin, (target.cols + 1) * s + margin, (target.rows + 1) * s + margin};
+      break;
     default:
       r = {-s - margin, -s - margin, target.cols * s + margin, target.rows * s + margin};
       break;
@@ -495,10 +474,15 @@ cv::Mat renderTarget(const PixelRayGrid& rays, const TargetSpec& target,
   validateTarget(target);
   validateOptions(options);
   const std::uint64_t noise_seed = rng();
-  const FrameRenderer renderer(rays, target, camera_T_target, options);
-  cv::Mat image(rays.camera().height, rays.camera().width, CV_32F);
-  cv::parallel_for_(cv::Range(0, image.rows),
-                    [&](const cv::Range& range) { renderer.renderRows(range, &image); });
+  cv::Mat image;
+  if (internal::isTextured(target)) {
+    image = internal::renderTextureLevels(rays, target, camera_T_target, options);
+  } else {
+    const FrameRenderer renderer(rays, target, camera_T_target, options);
+    image.create(rays.camera().height, rays.camera().width, CV_32F);
+    cv::parallel_for_(cv::Range(0, image.rows),
+                      [&](const cv::Range& range) { renderer.renderRows(range, &image); });
+  }
   if (options.blur_sigma_px > 0) {
     cv::GaussianBlur(image, image, cv::Size(0, 0), options.blur_sigma_px, options.blur_sigma_px,
                      cv::BORDER_REPLICATE);

@@ -8,7 +8,9 @@
 // footprint lies inside one region takes that region's level, one straddling an edge is cut into
 // cells whose area coverage is computed, so grey values are area coverages and a rendered circle's
 // centroid is the centroid of the disk's true image (measured: within 0.002 px, with distortion and
-// 30 deg tilt). Then optional Gaussian blur and additive Gaussian noise.
+// 30 deg tilt). ChArUco boards, whose markers this cannot draw, go through a texture instead
+// (render_texture.hpp: the board drawn by OpenCV, sampled n x n times per pixel through the same
+// lens model). Then optional Gaussian blur and additive Gaussian noise.
 #pragma once
 
 #include <cstdint>

@@ -469,12 +469,7 @@ std::string truthYaml(const SyntheticCell& cell) {
 void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOptions& options) {
   const SceneConfig& c = cell.config;
   const std::string truth = truthYaml(cell);
-  std::ostringstream target;
-  target << "type: " << vision::targetTypeName(c.target.type) << "\n"
-         << "rows: " << c.target.rows << "\n"
-         << "cols: " << c.target.cols << "\n"
-         << "spacing_mm: " << number(c.target.spacing_mm) << "\n"
-         << "diameter_mm: " << number(c.target.diameter_mm) << "\n";
+  const std::string target = vision::targetYaml(c.target);
   const std::string dataset = "mount: " + mountName(c.mount) + "\npose_format: xyz_mm_rpy_deg\n";
 
   struct Job {
@@ -486,7 +481,7 @@ void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOpt
        {std::pair{"calibration", &cell.calibration}, {"validation", &cell.validation}}) {
     const fs::path dir = out / name;
     makeDirectories(dir / "images");
-    io::writeFileAtomically(dir / "target.yaml", target.str());
+    io::writeFileAtomically(dir / "target.yaml", target);
     io::writeFileAtomically(dir / "camera.yaml", cameraYaml(c.nominal_camera, ""));
     io::writeFileAtomically(dir / "dataset.yaml", dataset);
     io::writeFileAtomically(dir / "truth.yaml", truth);

@@ -62,6 +62,25 @@ void projectPoint(const T* intrinsics, const T* point_camera, T* pixel) {
   pixel[1] = intrinsics[1] * yd + intrinsics[3];
 }
 
+/// A circle's image is an ellipse whose centre is not the image of the circle's centre: under
+/// perspective the nearer half looks larger. The ellipse centre is the image of the board point
+/// centre + (dx, dy) (board axes, same unit as the radius), with (dx, dy) = -radius^2 / depth *
+/// (r20, r21): the pole of the line at infinity of the imaged conic, where r20, r21 are the
+/// camera-frame z components of the board's x and y axes and depth is the centre's z in the
+/// camera. About 0.03 mm (0.05 px) for a 12 mm circle at 1 m tilted 30 degrees, which is 5 times
+/// a good detector's noise and, uncorrected, biases every hand-eye solve. Lens distortion is
+/// near-affine over a small circle and affine maps keep ellipse centres, so projecting the
+/// shifted point through the full model gives the distorted image's centre; its curvature is
+/// left out (under 0.01 px for 12 mm circles at 1 m with k1 -0.1; about 0.03 px for 40 px
+/// radius circles with k1 -0.12, tests/vision/test_pnp.cpp).
+template <typename T>
+void circleImageCentreShift(const T& r20, const T& r21, const T& depth, double radius_sq, T* dx,
+                            T* dy) {
+  const T scale = -radius_sq / depth;
+  *dx = scale * r20;
+  *dy = scale * r21;
+}
+
 /// Non-template conveniences.
 Eigen::Vector2d project(const CameraIntrinsics& camera, const Eigen::Vector3d& point_camera);
 /// Inverts the distortion: the normalised coordinates (x/z, y/z) whose projection is `pixel`.

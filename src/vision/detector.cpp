@@ -177,7 +177,36 @@ struct PolarityTrace {
   bool full_resolution_only = false;
   std::vector<std::pair<int, std::size_t>> candidates;  // (level, candidate count) per level tried
   std::string grid_failure;  // why the last grid found of this polarity was not used
+  // The pre-check of the finer levels (spotCount): -1 until run, -2 when passed; its level.
+  int spots = -1;
+  int spot_level = 0;
 };
+
+// Spots of one polarity: connected regions at least 10 grey levels darker (lighter) than their
+// 31 x 31 neighbourhood, of 2 px up to a feature's share of the image. Every circle the blob
+// detector can find on this level or a finer one is such a spot here (circles larger than the
+// window give a ring: still one spot), so fewer spots than circles mean no grid on the finer
+// levels. About 5 ms on 960 x 600.
+int spotCount(const cv::Mat& image, int point_count, bool dark) {
+  constexpr double kMinContrast = 10.0;
+  cv::Mat local_mean;
+  cv::blur(image, local_mean, cv::Size(31, 31));
+  cv::Mat mask;
+  if (dark) {
+    cv::compare(image, local_mean - kMinContrast, mask, cv::CMP_LT);
+  } else {
+    cv::compare(image, local_mean + kMinContrast, mask, cv::CMP_GT);
+  }
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  const int max_area = static_cast<int>(image.total()) / std::max(point_count, 1);
+  int count = 0;
+  for (int k = 1; k < n; ++k) {
+    const int area = stats.at<int>(k, cv::CC_STAT_AREA);
+    if (area >= 2 && area <= max_area) ++count;
+  }
+  return count;
+}
 
 std::string describe(const PolarityTrace& trace) {
   std::string out = std::string(trace.dark ? "dark" : "light") + " circles: ";
@@ -189,6 +218,11 @@ std::string describe(const PolarityTrace& trace) {
                        : "at 1/" + std::to_string(1 << level) + " scale");
   }
   if (trace.full_resolution_only) out += ", coarse-level centres not refinable";
+  if (trace.spots >= 0) {
+    out += ", finer levels skipped: " + std::to_string(trace.spots) + " spots " +
+           (trace.spot_level == 0 ? std::string("at full resolution")
+                                  : "at 1/" + std::to_string(1 << trace.spot_level) + " scale");
+  }
   if (!trace.grid_failure.empty()) return out + "; a grid was found but " + trace.grid_failure;
   return out + "; no grid formed";
 }
@@ -208,6 +242,9 @@ class CircleSearch {
     for (int level = static_cast<int>(pyramid.size()) - 1; level >= 0; --level) {
       for (PolarityTrace& trace : traces_) {
         if (trace.full_resolution_only && level > 0) continue;
+        if (level + 1 < static_cast<int>(pyramid.size()) && !finerLevelsMayHold(pyramid, trace)) {
+          continue;
+        }
         if (searchLevel(pyramid[static_cast<std::size_t>(level)], level, trace)) {
           Detection d = fromGrid(result_);
           d.search_level = level;
@@ -219,6 +256,20 @@ class CircleSearch {
   }
 
  private:
+  // The pre-check before the finer levels (the costly ones): enough spots of this polarity for
+  // the grid, counted once on 1/2 scale (the full image when that is the finer level). A grid
+  // found and handed on to full resolution always goes there.
+  bool finerLevelsMayHold(const std::vector<cv::Mat>& pyramid, PolarityTrace& trace) const {
+    if (!options_.coarse_to_fine || trace.full_resolution_only) return true;
+    if (trace.spots == -1) {
+      trace.spot_level = std::min(static_cast<int>(pyramid.size()) - 2, 1);
+      trace.spots = spotCount(pyramid[static_cast<std::size_t>(trace.spot_level)],
+                              target_.pointCount(), trace.dark);
+    }
+    if (trace.spots >= target_.pointCount()) trace.spots = -2;  // passed: not reported
+    return trace.spots == -2;
+  }
+
   // True when a grid of this polarity found on this level settles the image (result_ is then
   // the labelling).
   bool searchLevel(const cv::Mat& image, int level, PolarityTrace& trace) {
@@ -287,32 +338,6 @@ Detection detectCircles(const cv::Mat& gray, const TargetSpec& target,
   return CircleSearch(gray, target, options).run();
 }
 
-Detection detectChessboard(const cv::Mat& gray, const TargetSpec& target,
-                           const DetectorOptions& options) {
-  const cv::Size pattern(target.cols, target.rows);
-  std::vector<cv::Point2f> corners;
-  // The upsampled (CALIB_CB_ACCURACY) search first, for its accuracy; it loses some low-contrast
-  // boards that the plain exhaustive search, OpenCV's most thorough, still finds.
-  bool found = false;
-  constexpr int kAccuracy = cv::CALIB_CB_ACCURACY;
-  constexpr int kExhaustive = cv::CALIB_CB_EXHAUSTIVE;
-  for (const int flags : {kAccuracy, kAccuracy | kExhaustive, kExhaustive}) {
-    found =
-        cv::findChessboardCornersSB(gray, pattern, corners, cv::CALIB_CB_NORMALIZE_IMAGE | flags);
-    if (found) break;
-  }
-  if (!found || corners.size() != static_cast<std::size_t>(target.pointCount())) {
-    Detection d;
-    d.failure = "target not found: no " + std::to_string(target.cols) + " x " +
-                std::to_string(target.rows) + " chessboard (inner corners) in the image";
-    return d;
-  }
-  std::vector<Vector2d> points;
-  for (const auto& c : corners) points.emplace_back(c.x, c.y);
-  return fromGrid(
-      internal::canonicalGridOrder(points, target, options.ambiguity_margin_deg, &gray));
-}
-
 }  // namespace
 
 Detection detectTarget(const cv::Mat& gray, const TargetSpec& target) {
@@ -337,9 +362,11 @@ Detection detectTarget(const cv::Mat& gray, const TargetSpec& target,
     case TargetType::kCirclesSymmetric:
       return detectCircles(gray, target, options);
     case TargetType::kChessboard:
-      return detectChessboard(gray, target, options);
+      return internal::detectChessboard(gray, target, options);
     case TargetType::kAprilTag:
       return internal::detectAprilTags(gray, target);
+    case TargetType::kCharuco:
+      return internal::detectCharuco(gray, target);
   }
   d.failure = "unknown target type";
   return d;

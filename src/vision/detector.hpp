@@ -66,6 +66,12 @@ struct DetectorOptions {
   /// 1920 x 1200). 0: search the full image only. Circles too small on a level (under ~2-3 px
   /// across there) are found on the finer ones, at extra cost.
   int pyramid_levels = -1;
+  /// Search coarse to fine and skip what cannot hold the target (README "Targets and
+  /// detection"): chessboards are first searched on a downscaled image and refined on the full
+  /// one; an image with too few chessboard-like junctions, or too few blob-like spots for the
+  /// circles, is reported not found without the slow searches. false: only the slow, thorough
+  /// search of every level (for comparison; the same boards, ~10-30 times slower).
+  bool coarse_to_fine = true;
 };
 
 /// Detects the target in an 8-bit greyscale image. Dark-on-light and light-on-dark both work.

@@ -64,7 +64,23 @@ std::vector<Eigen::Vector2d> refineCircleCentres(const cv::Mat& gray,
                                                  const std::vector<double>& diameters_px, bool dark,
                                                  CentreRefinement method, int* unrefined = nullptr);
 
+/// Chessboard detection, coarse to fine (detector_chessboard.cpp).
+Detection detectChessboard(const cv::Mat& gray, const TargetSpec& target,
+                           const DetectorOptions& options);
+
+/// The number of chessboard-like X-junctions in an 8-bit image (saddles of the grey level whose
+/// surrounding ring is point-symmetric with >= ~10 grey levels of contrast): the chessboard
+/// search's pre-check. Counted on the image halved while its shorter side stays >= 480 px
+/// (960 x 600 for 1920 x 1200), where squares need ~5 px.
+int saddlePointCount(const cv::Mat& gray);
+/// The fewest junctions saddlePointCount() may report for a board of `target` to be searched.
+int minSaddlePoints(const TargetSpec& target);
+
 /// AprilTag detection through ViSP (detector_apriltag_visp.cpp, compiled as C++17).
 Detection detectAprilTags(const cv::Mat& gray, const TargetSpec& target);
+
+/// ChArUco corners through OpenCV's aruco module (detector_charuco.cpp): the visible inner
+/// corners, object_indices = OpenCV's corner ids; at least 6, not on one line.
+Detection detectCharuco(const cv::Mat& gray, const TargetSpec& target);
 
 }  // namespace pickcell::vision::internal

@@ -17,17 +17,30 @@ namespace pickcell::vision {
 namespace {
 
 // Pixel residual of one point for a pose given as angle-axis (3) and translation in mm (3).
+// A circle's residual compares the detected centre with its image's centre
+// (circleImageCentreShift), which perspective moves off the projected centre.
 struct ReprojectionResidual {
   ReprojectionResidual(const std::array<double, 9>& intrinsics, const Eigen::Vector3d& object,
-                       const Eigen::Vector2d& observed)
-      : intrinsics_(intrinsics), object_(object), observed_(observed) {}
+                       const Eigen::Vector2d& observed, double circle_radius_mm)
+      : intrinsics_(intrinsics),
+        object_(object),
+        observed_(observed),
+        radius_sq_(circle_radius_mm * circle_radius_mm) {}
 
   template <typename T>
   bool operator()(const T* const rotation, const T* const translation, T* residual) const {
-    const T object[3] = {T(object_.x()), T(object_.y()), T(object_.z())};
+    T r[9];  // row-major camera_R_target
+    ceres::AngleAxisToRotationMatrix(rotation, ceres::RowMajorAdapter3x3(r));
     T camera[3];
-    ceres::AngleAxisRotatePoint(rotation, object, camera);
-    for (int k = 0; k < 3; ++k) camera[k] += translation[k];
+    for (int k = 0; k < 3; ++k) {
+      camera[k] = r[3 * k] * object_.x() + r[3 * k + 1] * object_.y() +
+                  r[3 * k + 2] * object_.z() + translation[k];
+    }
+    if (radius_sq_ > 0) {
+      T dx, dy;
+      circleImageCentreShift(r[6], r[7], camera[2], radius_sq_, &dx, &dy);
+      for (int k = 0; k < 3; ++k) camera[k] += r[3 * k] * dx + r[3 * k + 1] * dy;
+    }
     std::array<T, 9> intrinsics;
     for (std::size_t k = 0; k < 9; ++k) intrinsics[k] = T(intrinsics_[k]);
     T pixel[2];
@@ -40,6 +53,7 @@ struct ReprojectionResidual {
   std::array<double, 9> intrinsics_;
   Eigen::Vector3d object_;
   Eigen::Vector2d observed_;
+  double radius_sq_;  ///< mm^2; 0: point features
 };
 
 struct Correspondences {
@@ -48,13 +62,21 @@ struct Correspondences {
   std::vector<Eigen::Vector2d> normalised;
 };
 
-// RMS pixel error of a pose; infinity when a point is behind the camera.
+// RMS pixel error of a pose (of the circles' image centres when circle_radius_mm > 0); infinity
+// when a point is behind the camera.
 double reprojectionRms(const CameraIntrinsics& camera, const Correspondences& c,
-                       const geometry::Transform& camera_T_target) {
+                       const geometry::Transform& camera_T_target, double circle_radius_mm) {
   double sum = 0;
+  const Eigen::Matrix3d& r = camera_T_target.linear();
   for (std::size_t k = 0; k < c.object.size(); ++k) {
-    const Eigen::Vector3d p = camera_T_target * c.object[k];
+    Eigen::Vector3d p = camera_T_target * c.object[k];
     if (!(p.z() > 0)) return std::numeric_limits<double>::infinity();
+    if (circle_radius_mm > 0) {
+      double dx = 0, dy = 0;
+      circleImageCentreShift(r(2, 0), r(2, 1), p.z(), circle_radius_mm * circle_radius_mm, &dx,
+                             &dy);
+      p += r.col(0) * dx + r.col(1) * dy;
+    }
     sum += (project(camera, p) - c.pixel[k]).squaredNorm();
   }
   const double rms = std::sqrt(sum / static_cast<double>(c.object.size()));
@@ -166,13 +188,14 @@ struct ScoredPose {
 
 // Starting pose: the best of OpenCV's and ViSP's by pixel error through the full model; nullopt
 // when none puts the points in front of the camera.
-std::optional<ScoredPose> bestStart(const CameraIntrinsics& camera, const Correspondences& c) {
+std::optional<ScoredPose> bestStart(const CameraIntrinsics& camera, const Correspondences& c,
+                                    double circle_radius_mm) {
   std::vector<geometry::Transform> starts = opencvPoses(c);
   if (auto visp = internal::vispPose(c.object, c.normalised)) starts.push_back(*visp);
   std::optional<ScoredPose> best;
   double best_rms = std::numeric_limits<double>::infinity();
   for (const auto& pose : starts) {
-    const double rms = reprojectionRms(camera, c, pose);
+    const double rms = reprojectionRms(camera, c, pose, circle_radius_mm);
     if (rms < best_rms) {
       best_rms = rms;
       best = ScoredPose{pose, rms};
@@ -195,7 +218,7 @@ ceres::Solver::Options refinementOptions() {
 // Least-squares refinement of `start` on the pixel residuals through the full distortion model
 // (the starts only saw undistorted points). Returns `start` when the solve is unusable.
 geometry::Transform refinePose(const CameraIntrinsics& camera, const Correspondences& c,
-                               const geometry::Transform& start) {
+                               const geometry::Transform& start, double circle_radius_mm) {
   const Eigen::Vector3d start_rotation = geometry::rotationVector(start.rotation());
   std::array<double, 3> rotation = {start_rotation.x(), start_rotation.y(), start_rotation.z()};
   std::array<double, 3> translation = {start.translation().x(), start.translation().y(),
@@ -204,7 +227,8 @@ geometry::Transform refinePose(const CameraIntrinsics& camera, const Corresponde
   ceres::Problem problem;
   for (std::size_t k = 0; k < c.object.size(); ++k) {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 3, 3>(
-                                 new ReprojectionResidual(intrinsics, c.object[k], c.pixel[k])),
+                                 new ReprojectionResidual(intrinsics, c.object[k], c.pixel[k],
+                                                          circle_radius_mm)),
                              nullptr, rotation.data(), translation.data());
   }
   ceres::Solver::Summary summary;
@@ -217,23 +241,31 @@ geometry::Transform refinePose(const CameraIntrinsics& camera, const Corresponde
 
 }  // namespace
 
+double featureRadiusMm(const TargetSpec& target) {
+  const bool circles = target.type == TargetType::kCirclesAsymmetric ||
+                       target.type == TargetType::kCirclesSymmetric;
+  return circles && std::isfinite(target.diameter_mm) && target.diameter_mm > 0
+             ? target.diameter_mm / 2.0
+             : 0.0;
+}
+
 PnpResult estimatePose(const CameraIntrinsics& camera,
                        const std::vector<Eigen::Vector3d>& object_points,
-                       const Detection& detection) {
+                       const Detection& detection, double circle_radius_mm) {
   PnpResult result;
   result.failure = detectionFailure(camera, detection);
   Correspondences c;
   if (result.failure.empty()) result.failure = pairPoints(camera, object_points, detection, &c);
   if (!result.failure.empty()) return result;
-  const std::optional<ScoredPose> start = bestStart(camera, c);
+  const std::optional<ScoredPose> start = bestStart(camera, c, circle_radius_mm);
   if (!start) {
     result.failure =
         "no initial pose: the points are degenerate (collinear or repeated?) or "
         "the target would be behind the camera";
     return result;
   }
-  const geometry::Transform refined = refinePose(camera, c, start->pose);
-  const double refined_rms = reprojectionRms(camera, c, refined);
+  const geometry::Transform refined = refinePose(camera, c, start->pose, circle_radius_mm);
+  const double refined_rms = reprojectionRms(camera, c, refined, circle_radius_mm);
   // Keep the better of start and refinement (a failed solve must not make things worse).
   if (refined_rms <= start->rms_px) {
     result.camera_T_target = refined;

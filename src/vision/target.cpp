@@ -3,14 +3,43 @@
 #include <array>
 #include <utility>
 
+#include <opencv2/aruco/dictionary.hpp>
+
 namespace pickcell::vision {
 namespace {
 
-constexpr std::array<std::pair<TargetType, std::string_view>, 4> kTypeNames = {{
+constexpr std::array<std::pair<TargetType, std::string_view>, 5> kTypeNames = {{
     {TargetType::kCirclesAsymmetric, "circles_asymmetric"},
     {TargetType::kCirclesSymmetric, "circles_symmetric"},
     {TargetType::kChessboard, "chessboard"},
     {TargetType::kAprilTag, "apriltag"},
+    {TargetType::kCharuco, "charuco"},
+}};
+
+// OpenCV 4.6's predefined dictionaries and their sizes (opencv2/aruco/dictionary.hpp).
+using cv::aruco::PREDEFINED_DICTIONARY_NAME;
+constexpr std::array<ArucoDictionary, 21> kDictionaries = {{
+    {"DICT_4X4_50", PREDEFINED_DICTIONARY_NAME::DICT_4X4_50, 50},
+    {"DICT_4X4_100", PREDEFINED_DICTIONARY_NAME::DICT_4X4_100, 100},
+    {"DICT_4X4_250", PREDEFINED_DICTIONARY_NAME::DICT_4X4_250, 250},
+    {"DICT_4X4_1000", PREDEFINED_DICTIONARY_NAME::DICT_4X4_1000, 1000},
+    {"DICT_5X5_50", PREDEFINED_DICTIONARY_NAME::DICT_5X5_50, 50},
+    {"DICT_5X5_100", PREDEFINED_DICTIONARY_NAME::DICT_5X5_100, 100},
+    {"DICT_5X5_250", PREDEFINED_DICTIONARY_NAME::DICT_5X5_250, 250},
+    {"DICT_5X5_1000", PREDEFINED_DICTIONARY_NAME::DICT_5X5_1000, 1000},
+    {"DICT_6X6_50", PREDEFINED_DICTIONARY_NAME::DICT_6X6_50, 50},
+    {"DICT_6X6_100", PREDEFINED_DICTIONARY_NAME::DICT_6X6_100, 100},
+    {"DICT_6X6_250", PREDEFINED_DICTIONARY_NAME::DICT_6X6_250, 250},
+    {"DICT_6X6_1000", PREDEFINED_DICTIONARY_NAME::DICT_6X6_1000, 1000},
+    {"DICT_7X7_50", PREDEFINED_DICTIONARY_NAME::DICT_7X7_50, 50},
+    {"DICT_7X7_100", PREDEFINED_DICTIONARY_NAME::DICT_7X7_100, 100},
+    {"DICT_7X7_250", PREDEFINED_DICTIONARY_NAME::DICT_7X7_250, 250},
+    {"DICT_7X7_1000", PREDEFINED_DICTIONARY_NAME::DICT_7X7_1000, 1000},
+    {"DICT_ARUCO_ORIGINAL", PREDEFINED_DICTIONARY_NAME::DICT_ARUCO_ORIGINAL, 1024},
+    {"DICT_APRILTAG_16h5", PREDEFINED_DICTIONARY_NAME::DICT_APRILTAG_16h5, 30},
+    {"DICT_APRILTAG_25h9", PREDEFINED_DICTIONARY_NAME::DICT_APRILTAG_25h9, 35},
+    {"DICT_APRILTAG_36h10", PREDEFINED_DICTIONARY_NAME::DICT_APRILTAG_36h10, 2320},
+    {"DICT_APRILTAG_36h11", PREDEFINED_DICTIONARY_NAME::DICT_APRILTAG_36h11, 587},
 }};
 
 }  // namespace
@@ -27,6 +56,23 @@ std::optional<TargetType> parseTargetType(std::string_view name) {
     if (n == name) return t;
   }
   return std::nullopt;
+}
+
+std::optional<ArucoDictionary> arucoDictionary(std::string_view name) {
+  for (const auto& d : kDictionaries) {
+    if (d.name == name) return d;
+  }
+  return std::nullopt;
+}
+
+std::string arucoDictionaryNames() {
+  std::string list;
+  for (const auto& d : kDictionaries) list += (list.empty() ? "" : ", ") + std::string(d.name);
+  return list;
+}
+
+int charucoMarkerCount(const TargetSpec& target) {
+  return (target.cols + 1) * (target.rows + 1) / 2;
 }
 
 int TargetSpec::pointCount() const {
@@ -50,6 +96,15 @@ std::vector<Eigen::Vector3d> objectPoints(const TargetSpec& target) {
       for (int i = 0; i < target.rows; ++i) {
         for (int j = 0; j < target.cols; ++j) {
           points.emplace_back(j * target.spacing_mm, i * target.spacing_mm, 0.0);
+        }
+      }
+      break;
+    case TargetType::kCharuco:
+      // OpenCV 4.6's CharucoBoard::chessboardCorners, in mm (checked against OpenCV in
+      // tests/vision/test_detector_charuco.cpp).
+      for (int i = 0; i < target.rows; ++i) {
+        for (int j = 0; j < target.cols; ++j) {
+          points.emplace_back((j + 1) * target.spacing_mm, (i + 1) * target.spacing_mm, 0.0);
         }
       }
       break;

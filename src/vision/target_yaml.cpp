@@ -36,7 +36,7 @@ constexpr std::array<FamilyInfo, 8> kFamilies = {{{"36h11", 587},
 std::string typeList() {
   std::string list;
   for (auto t : {TargetType::kCirclesAsymmetric, TargetType::kCirclesSymmetric,
-                 TargetType::kChessboard, TargetType::kAprilTag}) {
+                 TargetType::kChessboard, TargetType::kAprilTag, TargetType::kCharuco}) {
     list += (list.empty() ? "" : ", ") + std::string(targetTypeName(t));
   }
   return list;
@@ -140,6 +140,45 @@ void parseAprilTags(const MapReader& map, TargetSpec& target) {
   parseTagList(map, codes, default_size, target);
 }
 
+int squareCount(const MapReader& map, std::string_view key) {
+  const int n = map.integer(key);
+  // Fewer than 3 squares leaves one line of inner corners: no pose from them.
+  if (n < 3) map.fail(key, "is " + std::to_string(n) + ", expected at least 3 squares");
+  if (n > 100) map.fail(key, "is " + std::to_string(n) + ", expected at most 100 squares");
+  return n;
+}
+
+// A ChArUco board: squares_x x squares_y squares, markers in the white ones (target.hpp).
+void parseCharuco(const MapReader& map, TargetSpec& target) {
+  map.allowOnly({"type", "squares_x", "squares_y", "square_mm", "marker_mm", "dictionary"});
+  const int squares_x = squareCount(map, "squares_x");
+  const int squares_y = squareCount(map, "squares_y");
+  target.cols = squares_x - 1;
+  target.rows = squares_y - 1;
+  target.spacing_mm = positiveLength(map, "square_mm");
+  target.marker_mm = positiveLength(map, "marker_mm");
+  if (target.marker_mm >= target.spacing_mm) {
+    map.fail("marker_mm", "is " + yaml_read::numberText(target.marker_mm) +
+                              ", expected less than square_mm (" +
+                              yaml_read::numberText(target.spacing_mm) +
+                              "): a marker sits inside a white square");
+  }
+  target.dictionary = map.text("dictionary");
+  const std::optional<ArucoDictionary> dictionary = arucoDictionary(target.dictionary);
+  if (!dictionary) {
+    map.fail("dictionary",
+             "is '" + target.dictionary + "', expected one of OpenCV's " + arucoDictionaryNames());
+  }
+  const int needed = charucoMarkerCount(target);
+  if (dictionary->markers < needed) {
+    map.fail("dictionary", "is " + target.dictionary + " with " +
+                               std::to_string(dictionary->markers) + " markers, but a " +
+                               std::to_string(squares_x) + " x " + std::to_string(squares_y) +
+                               " board needs " + std::to_string(needed) +
+                               "; choose a larger dictionary");
+  }
+}
+
 }  // namespace
 
 TargetSpec parseTarget(const YAML::Node& node, const std::string& file,
@@ -174,6 +213,9 @@ TargetSpec parseTarget(const YAML::Node& node, const std::string& file,
       break;
     case TargetType::kAprilTag:
       parseAprilTags(map, target);
+      break;
+    case TargetType::kCharuco:
+      parseCharuco(map, target);
       break;
   }
   return target;

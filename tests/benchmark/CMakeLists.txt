@@ -21,3 +21,15 @@ target_link_libraries(pickcell-bench-commissioning PRIVATE pickcell_service pick
 target_compile_definitions(pickcell-bench-commissioning PRIVATE PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   PICKCELLD_BINARY="$<TARGET_FILE:pickcelld>")
 add_dependencies(pickcell-bench-commissioning pickcelld)
+
+# pickcell-bench-uncertainty: is the reported sigma honest? Coverage of the actual error by 3 sigma
+# over many seeds of scene families the solver was not tuned on.
+add_executable(pickcell-bench-uncertainty uncertainty_benchmark_main.cpp)
+target_link_libraries(pickcell-bench-uncertainty PRIVATE pickcell_sim pickcell_calibration
+  pickcell_warnings)
+
+# pickcell-bench-detection: detection time per image (found, and no target) and found counts.
+add_executable(pickcell-bench-detection detection_benchmark_main.cpp)
+target_include_directories(pickcell-bench-detection PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(pickcell-bench-detection PRIVATE pickcell_sim pickcell_vision pickcell_warnings)
+target_compile_definitions(pickcell-bench-detection PRIVATE PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -137,7 +137,8 @@ Row verifyRow(const std::string& name, const sim::SyntheticCell& cell,
   std::vector<calibration::PoseError> errors;
   for (std::size_t i = 0; i < validation.size(); ++i) {
     if (!validation[i].found) continue;
-    const vision::PnpResult pnp = vision::estimatePose(camera, object_points, validation[i]);
+    const vision::PnpResult pnp = vision::estimatePose(camera, object_points, validation[i],
+                                                       vision::featureRadiusMm(cell.config.target));
     if (!pnp.ok) continue;
     const geometry::Transform predicted = calibration::predictBaseTFlange(
         geometry::Mount::kEyeToHand, base_T_camera, flange_T_target, pnp.camera_T_target);
@@ -210,6 +211,7 @@ SeedOutcome runSeed(const Args& args, std::uint64_t seed, double* images_per_sec
   calibration::Options ours;
   ours.intrinsics_mode = calibration::IntrinsicsMode::kRefine;
   ours.initial_intrinsics = config.nominal_camera;
+  ours.circle_radius_mm = vision::featureRadiusMm(config.target);
   const Row pickcell = runPickcell("pickcell", ours, samples);
 
   calibration::Options exact = ours;
@@ -221,6 +223,7 @@ SeedOutcome runSeed(const Args& args, std::uint64_t seed, double* images_per_sec
   calibration::Options oracle;
   oracle.intrinsics_mode = calibration::IntrinsicsMode::kFixed;
   oracle.initial_intrinsics = config.true_camera;
+  oracle.circle_radius_mm = ours.circle_radius_mm;
   const Row oracle_row = runPickcell("oracle (true intrinsics, inliers only)", oracle, inliers);
 
   // OpenCV's pipeline: intrinsics and per-view poses from calibrateCamera on the same views.

@@ -364,7 +364,7 @@ TEST(CaptureSet, PosesRoundTripThroughPosesCsvToANanometre) {
 }
 
 vision::TargetSpec parsed(const vision::TargetSpec& target) {
-  return vision::parseTarget(YAML::Load(targetYaml(target)), "target.yaml");
+  return vision::parseTarget(YAML::Load(vision::targetYaml(target)), "target.yaml");
 }
 
 void expectSameGrid(const vision::TargetSpec& a, const vision::TargetSpec& b) {
@@ -386,7 +386,7 @@ TEST(CaptureSet, TargetYamlRoundTripsThroughParseTarget) {
   expectSameGrid(parsed(symmetric), symmetric);
   const auto chess = makeGrid(vision::TargetType::kChessboard, 7, 10, 24.75);
   expectSameGrid(parsed(chess), chess);
-  EXPECT_EQ(targetYaml(chess).find("diameter_mm"), std::string::npos) << targetYaml(chess);
+  EXPECT_EQ(vision::targetYaml(chess).find("diameter_mm"), std::string::npos) << vision::targetYaml(chess);
 
   vision::TargetSpec tags;
   tags.type = vision::TargetType::kAprilTag;

@@ -207,6 +207,29 @@ TEST(RegisterBank, FullHandshakeNeverShowsAStaleResult) {
   EXPECT_EQ(bank.snapshot(), before);
 }
 
+// A stopping daemon waits for this: only a PLC read that covers response_id counts as seen.
+TEST(RegisterBank, AResultIsUnreadUntilAReadCoversResponseId) {
+  RegisterBank bank;
+  bank.publishState(CellState::kReady);
+  EXPECT_FALSE(bank.resultUnread());
+  plcWriteOne(bank, reg::kRequestId, 1);
+  const auto request = bank.readRequest();
+  ASSERT_TRUE(bank.beginRequest(request));
+  CycleResult result;
+  result.response_id = request.request_id;
+  result.generation = request.generation;
+  result.code = ResultCode::kTargetNotFound;
+  ASSERT_EQ(bank.publishResult(result), PublishOutcome::kPublished);
+  EXPECT_TRUE(bank.resultUnread());
+  plcReadOne(bank, reg::kState);
+  std::array<std::uint16_t, 5> tail{};
+  ASSERT_EQ(bank.plcRead(reg::kResponseId + 1, 5, tail), ModbusException::kNone);
+  EXPECT_TRUE(bank.resultUnread());  // neither read covered response_id
+  std::array<std::uint16_t, 3> block{};
+  ASSERT_EQ(bank.plcRead(reg::kResponseId, 3, block), ModbusException::kNone);
+  EXPECT_FALSE(bank.resultUnread());
+}
+
 TEST(RegisterBank, ReusedRequestIdIsANewRequestAndStaysDistinguishable) {
   RegisterBank bank;
   plcWriteOne(bank, reg::kRequestId, 5);

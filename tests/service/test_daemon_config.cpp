@@ -116,6 +116,8 @@ TEST(DaemonConfig, DefaultsAreTheDocumentedOnes) {
   EXPECT_TRUE(c.modbus.allowed_clients.empty());
   EXPECT_EQ(c.modbus.max_clients, 4);
   EXPECT_EQ(c.modbus.idle_timeout_ms, 60000);
+  EXPECT_EQ(c.modbus.frame_timeout_ms, 1000);
+  EXPECT_EQ(c.modbus.evict_idle_after_ms, 500);
   EXPECT_EQ(c.modbus.float_word_order, cell::WordOrder::kAbcd);
   EXPECT_EQ(c.modbus.value_encoding, cell::ValueEncoding::kFloat32);
   EXPECT_EQ(c.modbus.pose_convention, geometry::PoseConvention::kXyzMmRpyDeg);
@@ -147,7 +149,8 @@ TEST(DaemonConfig, ExplicitValuesAndTransformForms) {
 calibration: cal/calibration.yaml
 modbus: {bind: 0.0.0.0, port: 502, allowed_clients: [192.168.10.5, 10.0.0.0/8], max_clients: 2,
          float_word_order: cdab, value_encoding: scaled_int32, pose_convention: xyz_m_rotvec_rad,
-         heartbeat_period_ms: 250, idle_timeout_ms: 0}
+         heartbeat_period_ms: 250, idle_timeout_ms: 0, frame_timeout_ms: 250,
+         evict_idle_after_ms: 0}
 workspace: {min: [-1, -2, -3], max: [1, 2, 3], max_tilt_deg: 15, tool_down: [0, 0, -2]}
 cycle: {grab_timeout_ms: 500, max_reprojection_rms_px: 0.5}
 log: {level: debug}
@@ -173,6 +176,8 @@ log: {level: debug}
   const drivers::ModbusServerConfig server = modbusServerConfig(c);
   EXPECT_EQ(server.bind_address, "0.0.0.0");
   EXPECT_EQ(server.idle_timeout.count(), 0);
+  EXPECT_EQ(server.frame_timeout.count(), 250);
+  EXPECT_EQ(server.evict_idle_after.count(), 0);
   EXPECT_EQ(server.float_word_order, cell::WordOrder::kCdab);
 }
 

@@ -125,7 +125,22 @@ struct Tally {
   int views = 0;
   int opencv = 0;
   int pickcell = 0;  // found with every point within 0.5 px of the truth
+  int thorough = 0;  // found by the thorough search alone (coarse_to_fine false)
 };
+
+// The coarse-to-fine search and its pre-checks must not lose a board the thorough search finds.
+void expectAsFoundAsThorough(const cv::Mat& image, const TargetSpec& t, const Detection& d,
+                             const std::string& what, Tally* tally) {
+  DetectorOptions thorough;
+  thorough.coarse_to_fine = false;
+  const Detection s = detectTarget(image, t, thorough);
+  tally->thorough += s.found ? 1 : 0;
+  if (!s.found) return;
+  EXPECT_TRUE(d.found) << what << ": found by the thorough search only: " << d.failure;
+  if (t.type == TargetType::kChessboard) {
+    EXPECT_GE(internal::saddlePointCount(image), internal::minSaddlePoints(t)) << what;
+  }
+}
 
 // Renders every view of `t` under `c`, runs both detectors and checks pickcell where OpenCV
 // finds the board. Returns the tally.
@@ -145,6 +160,10 @@ Tally runCondition(const Condition& c, const TargetSpec& t, std::uint64_t seed) 
       worst = std::max(worst, (d.image_points[k] - p).norm());
     }
     const bool good = d.found && d.image_points.size() == truth.size() && worst < 0.5;
+    expectAsFoundAsThorough(image, t, d,
+                            c.name + ", " + std::string(targetTypeName(t.type)) + ", view roll " +
+                                std::to_string(v.roll_deg),
+                            &tally);
     ++tally.views;
     tally.opencv += opencv ? 1 : 0;
     tally.pickcell += good ? 1 : 0;
@@ -159,8 +178,9 @@ Tally runCondition(const Condition& c, const TargetSpec& t, std::uint64_t seed) 
   }
   const std::string board = std::string(targetTypeName(t.type)) + " " + std::to_string(t.cols) +
                             " x " + std::to_string(t.rows);
-  std::printf("[ report ] %-38s %-26s pickcell %d/%d  OpenCV %d/%d\n", c.name.c_str(),
-              board.c_str(), tally.pickcell, tally.views, tally.opencv, tally.views);
+  std::printf("[ report ] %-38s %-26s pickcell %d/%d  OpenCV %d/%d  (thorough search alone %d)\n",
+              c.name.c_str(), board.c_str(), tally.pickcell, tally.views, tally.opencv,
+              tally.views, tally.thorough);
   return tally;
 }
 
@@ -251,6 +271,12 @@ TEST(DetectorHard, FailureSaysWhatEachPolarityGave) {
   EXPECT_NE(d.failure.find("15 circle candidates at full resolution", light), std::string::npos)
       << d.failure;
   EXPECT_NE(d.failure.find("at 1/2 scale", light), std::string::npos) << d.failure;
+  // No dark circles at 1/2 scale and too few dark spots on the full image for 21 circles: the
+  // full image is not searched for dark ones, and the message says so.
+  const std::string dark_part = d.failure.substr(dark, light - dark);
+  EXPECT_NE(dark_part.find("finer levels skipped"), std::string::npos) << d.failure;
+  EXPECT_EQ(dark_part.find("circle candidates at full resolution"), std::string::npos)
+      << d.failure;
 }
 
 // Views that fill most of the frame, off-centre.

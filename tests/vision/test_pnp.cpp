@@ -301,3 +301,98 @@ TEST(PnpReal, ChessboardEyeInHandIsOneFixedBoard) {
 
 }  // namespace
 }  // namespace pickcell::vision
+
+namespace pickcell::vision {
+namespace {
+
+CameraIntrinsics pinholeCamera() {
+  return testing::makeCamera(1920, 1200, 2400.0, 2398.0, 963.5, 597.2, {0, 0, 0, 0, 0});
+}
+
+// A pose that puts the board's centre at `centre_in_camera` (mm).
+Transform centredPose(const geometry::Matrix3& rotation, const std::vector<Vector3d>& obj,
+                      const Vector3d& centre_in_camera) {
+  Vector3d centre = Vector3d::Zero();
+  for (const auto& p : obj) centre += p;
+  centre /= static_cast<double>(obj.size());
+  return makeTransform(rotation, centre_in_camera - rotation * centre);
+}
+
+// The image centre of a rendered circle is not the projection of its centre: the detector finds
+// the former, and circleImageCentreShift predicts it. Close, tilted views of large circles make
+// the difference plain (0.4 px here). No lens distortion: its curvature over such a large circle
+// (40 px radius) would add a few hundredths of a pixel that the model leaves out.
+TEST(CircleImageCentre, PredictsTheDetectedCentresOfRenderedCircles) {
+  const CameraIntrinsics camera = pinholeCamera();
+  TargetSpec t = testing::makeGrid(TargetType::kCirclesAsymmetric, 7, 4, 30.0, 20.0);
+  const auto obj = objectPoints(t);
+  const sim::PixelRayGrid rays(camera);
+  sim::RenderOptions o;
+  o.noise_sigma = 0;  // the bias, not the noise, is under test
+  std::mt19937_64 rng(3);
+  const Transform camera_T_target = centredPose(rotY(degToRad(40)) * rotX(degToRad(-25)), obj,
+                                                Vector3d(20.0, -15.0, 550.0));
+  const Detection d = detectTarget(sim::renderTarget(rays, t, camera_T_target, o, rng), t);
+  ASSERT_TRUE(d.found) << d.failure;
+  const double radius_sq = 100.0;
+  const Eigen::Matrix3d& r = camera_T_target.linear();
+  double projected_sum = 0, predicted_sum = 0;
+  for (std::size_t k = 0; k < d.image_points.size(); ++k) {
+    Vector3d p = camera_T_target * obj[static_cast<std::size_t>(d.object_indices[k])];
+    projected_sum += (vision::project(camera, p) - d.image_points[k]).norm();
+    double dx = 0, dy = 0;
+    circleImageCentreShift(r(2, 0), r(2, 1), p.z(), radius_sq, &dx, &dy);
+    p += r.col(0) * dx + r.col(1) * dy;
+    predicted_sum += (vision::project(camera, p) - d.image_points[k]).norm();
+  }
+  const double n = static_cast<double>(d.image_points.size());
+  std::printf("[ report ] mean distance to the detected centres: projected centre %.4f px, "
+              "predicted image centre %.4f px\n",
+              projected_sum / n, predicted_sum / n);
+  EXPECT_GT(projected_sum / n, 0.05);
+  EXPECT_LT(predicted_sum / n, 0.25 * projected_sum / n);
+}
+
+// PnP on circle grids: the shift of the image centres is nearly the same for every circle of a
+// view, so a plain PnP absorbs it by moving the board sideways by about r^2 / z * sin(tilt)
+// (0.05 mm here), on every view the same way; with the model only noise remains.
+TEST(Pnp, CircleModelRemovesTheBiasOfTheBoardPosition) {
+  const CameraIntrinsics camera = pinholeCamera();
+  const TargetSpec t = testing::makeGrid(TargetType::kCirclesAsymmetric, 9, 5, 25.0, 15.0);
+  const auto obj = objectPoints(t);
+  const sim::PixelRayGrid rays(camera);
+  sim::RenderOptions o;
+  std::mt19937_64 rng(11);
+  double plain_sum = 0, modelled_sum = 0;
+  const int renders = 6;
+  for (int i = 0; i < renders; ++i) {
+    const Transform truth = centredPose(rotY(degToRad(35 - 4 * i)) * rotX(degToRad(20)), obj,
+                                        Vector3d(-30.0 + 10 * i, 10.0, 600.0));
+    const Detection d = detectTarget(sim::renderTarget(rays, t, truth, o, rng), t);
+    ASSERT_TRUE(d.found) << d.failure;
+    const PnpResult plain = estimatePose(camera, obj, d);
+    const PnpResult modelled = estimatePose(camera, obj, d, featureRadiusMm(t));
+    ASSERT_TRUE(plain.ok && modelled.ok);
+    plain_sum += translationDistance(plain.camera_T_target, truth);
+    modelled_sum += translationDistance(modelled.camera_T_target, truth);
+    EXPECT_LT(modelled.rms_px, 0.05);
+  }
+  std::printf("[ report ] mean board position error over %d renders: plain %.4f mm, circle "
+              "model %.4f mm\n",
+              renders, plain_sum / renders, modelled_sum / renders);
+  EXPECT_GT(plain_sum / renders, 0.03);
+  EXPECT_LT(modelled_sum / renders, 0.5 * plain_sum / renders);
+}
+
+TEST(Pnp, FeatureRadiusIsHalfTheDiameterForCirclesOnly) {
+  EXPECT_DOUBLE_EQ(featureRadiusMm(testing::asymmetricGrid()),
+                   testing::asymmetricGrid().diameter_mm / 2.0);
+  TargetSpec board = testing::asymmetricGrid();
+  board.type = TargetType::kChessboard;
+  EXPECT_EQ(featureRadiusMm(board), 0.0);
+  board.type = TargetType::kAprilTag;
+  EXPECT_EQ(featureRadiusMm(board), 0.0);
+}
+
+}  // namespace
+}  // namespace pickcell::vision

@@ -15,6 +15,7 @@
 #include <iostream>
 #include <memory>
 #include <thread>
+#include <vector>
 
 namespace pickcell::drivers {
 namespace {
@@ -333,6 +334,7 @@ TEST_F(ModbusServerTest, AllowedClientsAcceptPrefixes) {
 TEST_F(ModbusServerTest, ConnectionsBeyondMaxClientsAreClosed) {
   auto config = testConfig();
   config.max_clients = 2;
+  config.evict_idle_after = milliseconds(60000);  // refusal, not replacement, is under test
   startServer(config);
   auto a = connectClient(port_);
   ASSERT_EQ(readOne(a.get(), 0), cell::kRegisterMapVersion);
@@ -354,6 +356,7 @@ TEST_F(ModbusServerTest, ConnectionsBeyondMaxClientsAreClosed) {
 TEST_F(ModbusServerTest, MisbehavingClientsDoNotBlockAWellBehavedOne) {
   auto config = testConfig();
   config.max_clients = 8;
+  config.frame_timeout = milliseconds(30000);  // the half frame is completed later below
   startServer(config);
   RawSocket silent(port_);   // connects and never sends
   RawSocket partial(port_);  // sends half a frame and stops
@@ -418,6 +421,87 @@ TEST_F(ModbusServerTest, IdleConnectionsAreClosed) {
   EXPECT_TRUE(silent.closedByServer());
   EXPECT_LT(Clock::now() - t0, milliseconds(1500));
   EXPECT_EQ(server_->stats().dropped_idle, 1u);
+}
+
+// One byte of a frame every 100 ms: it never completes, so frame_timeout closes it, and the
+// trickle does not count as activity for idle_timeout either.
+TEST_F(ModbusServerTest, TricklingClientsAreClosedByTheFrameDeadlineAndTheIdleTimeout) {
+  for (const bool frame_deadline : {true, false}) {
+    auto config = testConfig();
+    config.frame_timeout = frame_deadline ? milliseconds(300) : milliseconds(0);
+    config.idle_timeout = frame_deadline ? milliseconds(0) : milliseconds(300);
+    startServer(config);
+    RawSocket trickler(port_);
+    const auto frame = fc03Frame(7, reg::kMapVersion, 1);
+    const auto t0 = Clock::now();
+    bool closed = false;
+    for (std::size_t i = 0; i < frame.size() - 1 && !closed; ++i) {
+      closed = ::send(trickler.fd, &frame[i], 1, MSG_NOSIGNAL) != 1;
+      std::this_thread::sleep_for(milliseconds(100));
+      closed = closed || server_->stats().clients_now == 0;
+    }
+    EXPECT_TRUE(eventually([&] { return server_->stats().clients_now == 0; }))
+        << (frame_deadline ? "frame_timeout" : "idle_timeout");
+    EXPECT_LT(Clock::now() - t0, milliseconds(1500));
+    const auto stats = server_->stats();
+    EXPECT_EQ(frame_deadline ? stats.dropped_slow_frame : stats.dropped_idle, 1u);
+    server_.reset();
+  }
+}
+
+// Every slot held by connections that never complete a request: a PLC that reconnects still
+// gets in at once, taking the slot of the longest idle one; a client that polls keeps its slot
+// through a storm of new connections.
+TEST_F(ModbusServerTest, IdleConnectionsCannotLockOutAReconnectingPlc) {
+  auto config = testConfig();
+  config.max_clients = 3;
+  config.idle_timeout = milliseconds(0);
+  config.frame_timeout = milliseconds(0);  // eviction alone is under test
+  startServer(config);
+  std::vector<std::unique_ptr<RawSocket>> squatters;
+  for (int i = 0; i < 3; ++i) squatters.push_back(std::make_unique<RawSocket>(port_));
+  squatters[1]->send({0, 1, 0, 0});  // half a header
+  ASSERT_TRUE(eventually([&] { return server_->stats().clients_now == 3; }));
+  std::this_thread::sleep_for(config.evict_idle_after + milliseconds(100));
+  const auto t0 = Clock::now();
+  auto plc = connectClient(port_);
+  ASSERT_EQ(readOne(plc.get(), reg::kMapVersion), cell::kRegisterMapVersion);
+  EXPECT_LT(Clock::now() - t0, milliseconds(1000));
+  EXPECT_EQ(server_->stats().evicted, 1u);
+  EXPECT_TRUE(squatters[0]->closedByServer());  // the first to connect had waited longest
+
+  // The PLC polls every 20 ms while 40 connections come and go: it is never the one replaced.
+  std::atomic<bool> storm_over{false};
+  std::thread storm([&] {
+    for (int i = 0; i < 40; ++i) {
+      RawSocket s(port_);
+      std::this_thread::sleep_for(milliseconds(30));
+    }
+    storm_over = true;
+  });
+  int failed_reads = 0;
+  while (!storm_over) {
+    if (readOne(plc.get(), reg::kMapVersion) != cell::kRegisterMapVersion) ++failed_reads;
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  storm.join();
+  EXPECT_EQ(failed_reads, 0);
+  EXPECT_EQ(readOne(plc.get(), reg::kMapVersion), cell::kRegisterMapVersion);
+}
+
+// 0x83 is FC03's exception code: a client never sends it. libmodbus would answer 03 01, which
+// reads as a normal FC03 reply, so the connection is closed without an answer.
+TEST_F(ModbusServerTest, FunctionCodesWithTheExceptionBitCloseTheConnection) {
+  startServer();
+  for (const std::uint8_t function : {0x83, 0x80, 0xFF}) {
+    RawSocket client(port_);
+    auto frame = fc03Frame(9, reg::kMapVersion, 1);
+    frame[7] = function;
+    client.send(frame);
+    EXPECT_TRUE(client.receive(1).empty()) << int{function};
+  }
+  EXPECT_TRUE(eventually([&] { return server_->stats().dropped_bad_frame == 3; }));
+  EXPECT_EQ(server_->stats().requests, 0u);
 }
 
 // The pick cycle holds the CPU for long stretches (like image processing) and publishes now and
