@@ -25,6 +25,7 @@ find_package(VISP 3.5 REQUIRED COMPONENTS visp_core visp_vision visp_detection)
 find_package(Ceres 2.1 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 # VISPConfig.cmake sets CMAKE_CXX_STANDARD to 17 itself; put ours back.

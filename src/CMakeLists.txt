@@ -21,7 +21,7 @@ target_link_libraries(pickcell_io PUBLIC pickcell_geometry yaml-cpp nlohmann_jso
 
 pickcell_module(pickcell_vision vision)
 target_link_libraries(pickcell_vision PUBLIC pickcell_geometry pickcell_io ${OpenCV_LIBS}
-  visp_core visp_vision visp_detection Ceres::ceres yaml-cpp)
+  visp_core visp_vision visp_detection Ceres::ceres yaml-cpp PRIVATE ZLIB::ZLIB)
 
 # The simulator: the renderer and the synthetic cell (ground truth for tests and benchmarks).
 pickcell_module(pickcell_sim sim)

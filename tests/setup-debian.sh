@@ -6,7 +6,7 @@ apt-get update -qq
 apt-get install -y -qq --no-install-recommends \
   ca-certificates g++ cmake make pkg-config \
   libvisp-dev libopencv-dev libopencv-contrib-dev libceres-dev libeigen3-dev libyaml-cpp-dev \
-  nlohmann-json3-dev libmodbus-dev libsystemd-dev libgtest-dev libgmock-dev libbenchmark-dev \
+  nlohmann-json3-dev zlib1g-dev libmodbus-dev libsystemd-dev libgtest-dev libgmock-dev libbenchmark-dev \
   libaravis-dev libusb-1.0-0-dev aravis-tools-cli \
   systemd python3 >/dev/null
 # An independent Modbus/TCP client for tests/drivers (pymodbus 3.0.0 in Debian 12).

@@ -429,7 +429,6 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
   }
   // 1. Usable samples, in a canonical order, with rotations about two non-parallel axes.
   std::vector<View> views = usableViews(object_points, samples, &result.samples);
-  for (View& view : views) view.circle_radius_mm = options.circle_radius_mm;
   const int needed = samplesNeeded(options);
   if (static_cast<int>(views.size()) < needed) {
     return finish(Status::kTooFewSamples,
@@ -444,7 +443,7 @@ Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
 
   // 4. The bundle, from the closed form, each correction starting at what its PnP pose implies.
   Bundle bundle(options.mount, views, start.camera, start.hand_eye.robot_T_camera,
-                start.hand_eye.robot_T_target);
+                start.hand_eye.robot_T_target, options.circle_radius_mm);
   bundle.setImpliedCorrections();
   BundleSolver solver{bundle, bundleSettings(options)};
 

@@ -15,12 +15,6 @@ namespace {
 
 using ViewCost = ViewReprojectionResidual::Cost;
 
-ViewCost* makeViewCost(Mount mount, const View& view, double pixel_sigma) {
-  return ViewReprojectionResidual::Create(
-      mount == Mount::kEyeInHand,
-      mount == Mount::kEyeToHand ? view.base_T_flange : view.base_T_flange.inverse(),
-      view.object_points, view.image_points, pixel_sigma, view.circle_radius_mm);
-}
 
 void storeTransform(const geometry::Transform& t, std::array<double, 4>* q,
                     std::array<double, 3>* translation) {
@@ -59,8 +53,10 @@ bool correctionFree(const NoiseModel& noise) {
 }  // namespace
 
 Bundle::Bundle(Mount mount, const std::vector<View>& views, const vision::CameraIntrinsics& camera,
-               const geometry::Transform& robot_T_camera, const geometry::Transform& robot_T_target)
+               const geometry::Transform& robot_T_camera, const geometry::Transform& robot_T_target,
+               double circle_radius_mm)
     : mount_(mount),
+      circle_radius_mm_(circle_radius_mm),
       views_(views),
       width_(camera.width),
       height_(camera.height),
@@ -68,6 +64,13 @@ Bundle::Bundle(Mount mount, const std::vector<View>& views, const vision::Camera
       corrections_(views.size(), std::array<double, 6>{}) {
   storeTransform(robot_T_camera, &camera_q_, &camera_t_);
   storeTransform(robot_T_target, &target_q_, &target_t_);
+}
+
+ViewReprojectionResidual::Cost* Bundle::viewCost(const View& view, double pixel_sigma) const {
+  return ViewReprojectionResidual::Create(
+      mount_ == Mount::kEyeInHand,
+      mount_ == Mount::kEyeToHand ? view.base_T_flange : view.base_T_flange.inverse(),
+      view.object_points, view.image_points, pixel_sigma, circle_radius_mm_);
 }
 
 void Bundle::setImpliedCorrections() {
@@ -92,7 +95,7 @@ vision::CameraIntrinsics Bundle::camera() const {
 namespace {
 
 /// Adds view i's residuals; returns the correction block.
-double* addView(ceres::Problem* problem, ProblemParts* parts, Mount mount, const View& view,
+double* addView(ceres::Problem* problem, ProblemParts* parts, ViewCost* view_cost,
                 const NoiseModel& noise, double* camera_q, double* camera_t, double* target_q,
                 double* target_t, double* intrinsics, double* correction) {
   // Parts held exact are exactly zero, whatever the start values were.
@@ -100,7 +103,7 @@ double* addView(ceres::Problem* problem, ProblemParts* parts, Mount mount, const
     if (noise.robot_sigma_rad <= 0) correction[k] = 0;
     if (noise.robot_sigma_mm <= 0) correction[3 + k] = 0;
   }
-  problem->AddResidualBlock(makeViewCost(mount, view, noise.pixel_sigma), parts->pixel_loss.get(),
+  problem->AddResidualBlock(view_cost, parts->pixel_loss.get(),
                             camera_q, camera_t, target_q, target_t, correction, intrinsics);
   if (correctionFree(noise)) {
     const double inverse_rad = noise.robot_sigma_rad > 0 ? 1.0 / noise.robot_sigma_rad : 0.0;
@@ -191,7 +194,8 @@ SolveInfo Bundle::solve(const std::vector<char>& active, const Settings& setting
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
   for (std::size_t i = 0; i < views_.size(); ++i) {
     if (!active[i]) continue;
-    double* c = addView(&problem, &parts, mount_, views_[i], settings.noise, camera_q_.data(),
+    double* c = addView(&problem, &parts, viewCost(views_[i], settings.noise.pixel_sigma),
+                        settings.noise, camera_q_.data(),
                         camera_t_.data(), target_q_.data(), target_t_.data(), intrinsics_.data(),
                         corrections_[i].data());
     ordering->AddElementToGroup(c, 0);
@@ -231,7 +235,7 @@ SolveInfo Bundle::solveCorrection(int view, const Settings& settings) {
     if (plain.noise.robot_sigma_rad <= 0) c[static_cast<std::size_t>(k)] = 0;
     if (plain.noise.robot_sigma_mm <= 0) c[static_cast<std::size_t>(3 + k)] = 0;
   }
-  problem.AddResidualBlock(makeViewCost(mount_, v, plain.noise.pixel_sigma), nullptr,
+  problem.AddResidualBlock(viewCost(v, plain.noise.pixel_sigma), nullptr,
                            camera_q_.data(), camera_t_.data(), target_q_.data(), target_t_.data(),
                            c.data(), intrinsics_.data());
   if (parts.correction_manifold) problem.SetManifold(c.data(), parts.correction_manifold.get());
@@ -306,7 +310,7 @@ bool Bundle::addReducedInformation(std::size_t view, const NoiseModel& noise,
                                    const std::vector<int>& free_intrinsics,
                                    Eigen::MatrixXd* schur) const {
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  const std::unique_ptr<ViewCost> cost(makeViewCost(mount_, views_[view], noise.pixel_sigma));
+  const std::unique_ptr<ViewCost> cost(viewCost(views_[view], noise.pixel_sigma));
   const int rows = cost->num_residuals();
   RowMajor j_cq(rows, kQuaternionSize), j_ct(rows, kTranslationSize), j_tq(rows, kQuaternionSize),
       j_tt(rows, kTranslationSize), j_c(rows, kCorrectionSize), j_k(rows, kIntrinsicsSize);
@@ -353,7 +357,7 @@ bool Bundle::addReducedInformation(std::size_t view, const NoiseModel& noise,
 
 ViewStats Bundle::stats(int view_index, const NoiseModel& noise, bool with_information) const {
   const View& view = views_[static_cast<std::size_t>(view_index)];
-  const std::unique_ptr<ViewCost> cost(makeViewCost(mount_, view, noise.pixel_sigma));
+  const std::unique_ptr<ViewCost> cost(viewCost(view, noise.pixel_sigma));
   const double* parameters[] = {camera_q_.data(),
                                 camera_t_.data(),
                                 target_q_.data(),

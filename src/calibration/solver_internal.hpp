@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include "calibration/cost_functions.hpp"
 #include "calibration/covariance.hpp"
 #include "calibration/handeye.hpp"
 #include "geometry/transform.hpp"
@@ -26,9 +27,6 @@ struct View {
   std::vector<Eigen::Vector3d> object_points;
   std::vector<Eigen::Vector2d> image_points;
   geometry::Transform camera_T_target = geometry::Transform::Identity();  ///< by PnP
-  /// Circle targets: the circles' radius (mm), so that the image centre of each circle is
-  /// predicted rather than the projected centre (vision::circleImageCentreShift). 0: points.
-  double circle_radius_mm = 0;
 };
 
 /// camera_T_target of every view by planar PnP (IPPE, then Levenberg-Marquardt). False with a
@@ -76,8 +74,10 @@ struct HandEyeCovariance {
 /// The errors-in-variables bundle: hand-eye unknowns, intrinsics and one pose correction per view.
 class Bundle {
  public:
+  /// `circle_radius_mm`: Options::circle_radius_mm (0: point features).
   Bundle(Mount mount, const std::vector<View>& views, const vision::CameraIntrinsics& camera,
-         const geometry::Transform& robot_T_camera, const geometry::Transform& robot_T_target);
+         const geometry::Transform& robot_T_camera, const geometry::Transform& robot_T_target,
+         double circle_radius_mm);
 
   struct Settings {
     NoiseModel noise;
@@ -122,7 +122,11 @@ class Bundle {
                              const std::vector<int>& free_intrinsics,
                              Eigen::MatrixXd* information) const;
 
+  /// A view's pixel residuals (caller owns the cost).
+  ViewReprojectionResidual::Cost* viewCost(const View& view, double pixel_sigma) const;
+
   Mount mount_;
+  double circle_radius_mm_;
   const std::vector<View>& views_;
   int width_;
   int height_;

@@ -24,6 +24,7 @@
 #include "geometry/transform.hpp"
 #include "vision/camera_model.hpp"
 #include "sim/render.hpp"
+#include "vision/detector.hpp"
 #include "vision/target.hpp"
 
 namespace pickcell::sim {
@@ -121,6 +122,13 @@ class CellRenderer {
   vision::TargetSpec target_;
   sim::RenderOptions options_;
 };
+
+/// Renders and detects `samples` on `threads` workers (0: all cores); per sample, in order.
+/// `detect_seconds` (may be null) gets the summed time of the detections alone.
+std::vector<vision::Detection> renderAndDetect(const CellRenderer& renderer,
+                                               const std::vector<SyntheticSample>& samples,
+                                               const vision::TargetSpec& target, int threads = 0,
+                                               double* detect_seconds = nullptr);
 
 struct WriteOptions {
   int threads = 0;  ///< image workers; 0: hardware concurrency

@@ -71,8 +71,7 @@ void projectPoint(const T* intrinsics, const T* point_camera, T* pixel) {
 /// a good detector's noise and, uncorrected, biases every hand-eye solve. Lens distortion is
 /// near-affine over a small circle and affine maps keep ellipse centres, so projecting the
 /// shifted point through the full model gives the distorted image's centre; its curvature is
-/// left out (under 0.01 px for 12 mm circles at 1 m with k1 -0.1; about 0.03 px for 40 px
-/// radius circles with k1 -0.12, tests/vision/test_pnp.cpp).
+/// left out (an estimate: a few thousandths of a pixel for 12 mm circles at 1 m, k1 -0.1).
 template <typename T>
 void circleImageCentreShift(const T& r20, const T& r21, const T& depth, double radius_sq, T* dx,
                             T* dy) {

@@ -19,19 +19,6 @@ namespace {
 
 using Eigen::Vector2d;
 
-Detection fromGrid(const internal::GridLabelling& labelling) {
-  Detection d;
-  if (!labelling.ok) {
-    d.failure = labelling.failure;
-    return d;
-  }
-  d.found = true;
-  d.image_points = labelling.points;
-  d.object_indices.resize(labelling.points.size());
-  std::iota(d.object_indices.begin(), d.object_indices.end(), 0);
-  return d;
-}
-
 cv::Ptr<cv::SimpleBlobDetector> makeBlobDetector(const cv::Mat& gray, int point_count, bool dark) {
   cv::SimpleBlobDetector::Params p;
   p.minThreshold = 20;
@@ -246,7 +233,7 @@ class CircleSearch {
           continue;
         }
         if (searchLevel(pyramid[static_cast<std::size_t>(level)], level, trace)) {
-          Detection d = fromGrid(result_);
+          Detection d = internal::detectionOf(result_);
           d.search_level = level;
           return d;
         }
@@ -372,4 +359,20 @@ Detection detectTarget(const cv::Mat& gray, const TargetSpec& target,
   return d;
 }
 
+namespace internal {
+
+Detection detectionOf(const GridLabelling& labelling) {
+  Detection d;
+  if (!labelling.ok) {
+    d.failure = labelling.failure;
+    return d;
+  }
+  d.found = true;
+  d.image_points = labelling.points;
+  d.object_indices.resize(labelling.points.size());
+  std::iota(d.object_indices.begin(), d.object_indices.end(), 0);
+  return d;
+}
+
+}  // namespace internal
 }  // namespace pickcell::vision

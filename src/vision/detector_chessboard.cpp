@@ -195,20 +195,6 @@ GridLabelling ordered(const std::vector<cv::Point2f>& corners, const cv::Mat& gr
   return canonicalGridOrder(points, target, options.ambiguity_margin_deg, &gray);
 }
 
-Detection fromLabelling(const GridLabelling& labelling) {
-  Detection d;
-  if (!labelling.ok) {
-    d.failure = labelling.failure;
-    return d;
-  }
-  d.found = true;
-  d.image_points = labelling.points;
-  for (std::size_t k = 0; k < labelling.points.size(); ++k) {
-    d.object_indices.push_back(static_cast<int>(k));
-  }
-  return d;
-}
-
 Detection notFound(const TargetSpec& target, const std::string& why) {
   Detection d;
   d.failure = "target not found: no " + std::to_string(target.cols) + " x " +
@@ -223,7 +209,7 @@ Detection detectChessboard(const cv::Mat& gray, const TargetSpec& target,
   std::vector<cv::Point2f> corners;
   if (!options.coarse_to_fine) {
     if (!sectorSearch(gray, target, &corners)) return notFound(target, "in the image");
-    return fromLabelling(ordered(corners, gray, target, options));
+    return detectionOf(ordered(corners, gray, target, options));
   }
   int scale = 1;
   const cv::Mat quad_level = downscaled(gray, kQuadSearchMinSide, &scale);
@@ -231,7 +217,7 @@ Detection detectChessboard(const cv::Mat& gray, const TargetSpec& target,
     const GridLabelling labelling = ordered(corners, gray, target, options);
     // A labelling that is no image of the layout goes on to the thorough search.
     if (labelling.ok || labelling.failure.find("ambiguous") != std::string::npos) {
-      return fromLabelling(labelling);
+      return detectionOf(labelling);
     }
   }
   const int junctions = saddlePointCount(gray);
@@ -243,7 +229,7 @@ Detection detectChessboard(const cv::Mat& gray, const TargetSpec& target,
   const bool found = (scale > 1 && quadSearch(gray, gray, 1, target, &corners)) ||
                      sectorSearch(gray, target, &corners);
   if (!found) return notFound(target, "in the image");
-  return fromLabelling(ordered(corners, gray, target, options));
+  return detectionOf(ordered(corners, gray, target, options));
 }
 
 }  // namespace pickcell::vision::internal

@@ -19,6 +19,10 @@ struct GridLabelling {
   std::string failure;
 };
 
+/// The detection of a labelling: found with its points in objectPoints() order (object index i
+/// for point i), or not found with its failure.
+Detection detectionOf(const GridLabelling& labelling);
+
 /// Applies the order rule of detector.hpp to `points` (some row-major labelling of a rows x cols
 /// grid of `target`, e.g. findCirclesGrid's) and returns them in objectPoints() order. `gray`
 /// (optional) lets a chessboard's square colours decide where they can.

@@ -1,30 +1,19 @@
 #include <array>
 #include <cstdint>
 
+#include <zlib.h>
+
 #include "vision/image_io.hpp"
 #include "vision/image_io_internal.hpp"
 
 namespace pickcell::vision::image_io_internal {
 namespace {
 
-constexpr std::array<std::uint32_t, 256> makeCrcTable() {
-  std::array<std::uint32_t, 256> table{};
-  for (std::uint32_t n = 0; n < 256; ++n) {
-    std::uint32_t c = n;
-    for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-    table[n] = c;
-  }
-  return table;
-}
-
-// PNG's CRC-32 (ISO 3309) over a chunk's type and data.
-std::uint32_t crc32(const std::string& bytes, std::size_t begin, std::size_t length) {
-  static constexpr std::array<std::uint32_t, 256> kTable = makeCrcTable();
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (std::size_t i = begin; i < begin + length; ++i) {
-    c = kTable[(c ^ static_cast<unsigned char>(bytes[i])) & 0xFFu] ^ (c >> 8);
-  }
-  return c ^ 0xFFFFFFFFu;
+// PNG's chunk CRC is zlib's CRC-32 (ISO 3309) over the chunk's type and data.
+std::uint32_t chunkCrc(const std::string& bytes, std::size_t begin, std::size_t length) {
+  return static_cast<std::uint32_t>(
+      ::crc32(::crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(bytes.data() + begin),
+              static_cast<uInt>(length)));
 }
 
 std::uint32_t byteAt(const std::string& b, std::size_t i) {
@@ -56,7 +45,7 @@ Check checkPng(const std::string& b, std::string* pixels_only) {
     }
     if (first && type != "IHDR") return unreadable("damaged PNG: IHDR is not the first chunk");
     first = false;
-    if (crc32(b, at + 4, length + 4) != bigEndian32(b, at + 8 + length)) {
+    if (chunkCrc(b, at + 4, length + 4) != bigEndian32(b, at + 8 + length)) {
       return unreadable("damaged PNG: chunk " + type + " at byte " + std::to_string(at) +
                         " fails its CRC check");
     }

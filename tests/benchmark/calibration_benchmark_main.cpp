@@ -85,33 +85,6 @@ Args parseArgs(int argc, char** argv) {
   return args;
 }
 
-/// Renders and detects every sample on all cores; returns detections and the detection-only time.
-std::vector<vision::Detection> renderAndDetect(const sim::CellRenderer& renderer,
-                                               const std::vector<sim::SyntheticSample>& samples,
-                                               const vision::TargetSpec& target,
-                                               double* detect_seconds) {
-  std::vector<vision::Detection> detections(samples.size());
-  std::vector<double> seconds(samples.size(), 0.0);
-  std::atomic<std::size_t> next{0};
-  const unsigned workers = std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> threads;
-  for (unsigned w = 0; w < workers; ++w) {
-    threads.emplace_back([&] {
-      for (std::size_t i = next++; i < samples.size(); i = next++) {
-        const cv::Mat image = renderer.render(samples[i]);
-        const auto start = Clock::now();
-        detections[i] = vision::detectTarget(image, target);
-        seconds[i] = secondsSince(start);
-      }
-    });
-  }
-  for (auto& t : threads) t.join();
-  double total = 0;
-  for (double s : seconds) total += s;
-  *detect_seconds = total;
-  return detections;
-}
-
 struct Row {
   std::string method;
   double camera_mm = 0;
@@ -171,10 +144,10 @@ SeedOutcome runSeed(const Args& args, std::uint64_t seed, double* images_per_sec
 
   double detect_seconds = 0;
   const auto detections =
-      renderAndDetect(renderer, cell.calibration, config.target, &detect_seconds);
+      sim::renderAndDetect(renderer, cell.calibration, config.target, 0, &detect_seconds);
   double validation_seconds = 0;
   const auto validation =
-      renderAndDetect(renderer, cell.validation, config.target, &validation_seconds);
+      sim::renderAndDetect(renderer, cell.validation, config.target, 0, &validation_seconds);
   const double images = static_cast<double>(cell.calibration.size() + cell.validation.size());
   *images_per_second = images / (detect_seconds + validation_seconds) *
                        std::max(1u, std::thread::hardware_concurrency());

@@ -13,12 +13,10 @@
 // exits 1 when any axis is covered in fewer than 90 % of the seeds.
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "calibration/handeye.hpp"
@@ -134,24 +132,6 @@ sim::SceneConfig eyeInHandFamily(std::uint64_t seed) {
   return config;
 }
 
-std::vector<vision::Detection> renderAndDetect(const sim::SyntheticCell& cell, int threads) {
-  const sim::CellRenderer renderer(cell);
-  std::vector<vision::Detection> detections(cell.calibration.size());
-  std::atomic<std::size_t> next{0};
-  const unsigned workers =
-      threads > 0 ? static_cast<unsigned>(threads) : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (unsigned w = 0; w < workers; ++w) {
-    pool.emplace_back([&] {
-      for (std::size_t i = next++; i < detections.size(); i = next++) {
-        detections[i] = vision::detectTarget(renderer.render(cell.calibration[i]), cell.config.target);
-      }
-    });
-  }
-  for (auto& t : pool) t.join();
-  return detections;
-}
-
 /// The actual error of `estimate` against `truth` in covariance.hpp's axes: translation
 /// (mm, parent frame) and the left rotation vector (deg), R_true = exp([r]x) R_estimate.
 Vector6 poseError(const geometry::Transform& estimate, const geometry::Transform& truth) {
@@ -174,7 +154,8 @@ struct SeedResult {
 
 SeedResult runSeed(const sim::SceneConfig& config, int threads, bool circle_model) {
   const sim::SyntheticCell cell = sim::generateCell(config);
-  const std::vector<vision::Detection> detections = renderAndDetect(cell, threads);
+  const std::vector<vision::Detection> detections =
+      sim::renderAndDetect(sim::CellRenderer(cell), cell.calibration, config.target, threads);
   std::vector<calibration::Sample> samples;
   for (std::size_t i = 0; i < detections.size(); ++i) {
     if (!detections[i].found) continue;

@@ -4,10 +4,8 @@
 // coverage over many seeds is pickcell-bench-uncertainty's job; this is one seed of each kind.
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstdio>
-#include <thread>
 #include <vector>
 
 #include "calibration/handeye.hpp"
@@ -44,18 +42,8 @@ sim::SceneConfig closeEyeInHand() {
 }
 
 std::vector<Sample> renderedSamples(const sim::SyntheticCell& cell) {
-  const sim::CellRenderer renderer(cell);
-  std::vector<vision::Detection> detections(cell.calibration.size());
-  std::atomic<std::size_t> next{0};
-  std::vector<std::thread> pool;
-  for (int w = 0; w < 2; ++w) {
-    pool.emplace_back([&] {
-      for (std::size_t i = next++; i < detections.size(); i = next++) {
-        detections[i] = vision::detectTarget(renderer.render(cell.calibration[i]), cell.config.target);
-      }
-    });
-  }
-  for (auto& t : pool) t.join();
+  const std::vector<vision::Detection> detections = sim::renderAndDetect(
+      sim::CellRenderer(cell), cell.calibration, cell.config.target, 2);
   std::vector<Sample> samples;
   for (std::size_t i = 0; i < detections.size(); ++i) {
     if (!detections[i].found) continue;
