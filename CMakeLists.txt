@@ -15,6 +15,10 @@ endif()
 option(PICKCELL_BUILD_TESTS "Build the test suite" ON)
 option(PICKCELL_BUILD_BENCHMARKS "Build the benchmark programs" ON)
 option(PICKCELL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(PICKCELL_TSAN "Build with ThreadSanitizer" OFF)
+# clang only: instrument everything for libFuzzer and build the tests/fuzz harnesses (the plain
+# corpus-replay programs of tests/fuzz are built in every configuration).
+option(PICKCELL_FUZZ "Build the libFuzzer harnesses (clang; use with PICKCELL_SANITIZE)" OFF)
 
 include(GNUInstallDirs)
 
@@ -34,6 +38,10 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus>=3.1.6)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+# The status web server and `pickcell status` (libcpp-httplib-dev). Debian builds cpp-httplib as a
+# shared library with OpenSSL, zlib and brotli: its Cflags (-DCPPHTTPLIB_*_SUPPORT) must reach
+# every file that includes httplib.h, or the classes differ from the library's.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib>=0.11)
 
 # Warnings are errors in our own code; third-party headers come in as SYSTEM includes.
 add_library(pickcell_warnings INTERFACE)
@@ -41,11 +49,26 @@ target_compile_options(pickcell_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
   -Woverloaded-virtual -Wnull-dereference -Wimplicit-fallthrough -Werror
   # g++ 12 reports false -Wrestrict positives inside libstdc++ string concatenation (GCC PR 105651).
-  -Wno-restrict)
+  # clang (the fuzz preset) has no -Wrestrict.
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 
+if(PICKCELL_SANITIZE AND PICKCELL_TSAN)
+  message(FATAL_ERROR "PICKCELL_SANITIZE and PICKCELL_TSAN cannot be combined; use two build trees")
+endif()
 if(PICKCELL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(PICKCELL_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+if(PICKCELL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "PICKCELL_FUZZ needs clang (libFuzzer); configure with the preset fuzz")
+  endif()
+  # Coverage feedback in every library; only the harnesses link libFuzzer (-fsanitize=fuzzer).
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 add_subdirectory(src)
@@ -56,3 +79,6 @@ if(PICKCELL_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+
+# The Debian package, `cpack -G DEB` in the build directory (after every install rule).
+include(src/app/packaging/cpack.cmake)

@@ -77,6 +77,11 @@ modbus:
   heartbeat_period_ms: 100
   max_clients: 8
 
+# The read-only status page, /status.json and /metrics (README "Status page and metrics").
+http:
+  bind: 127.0.0.1
+  port: 8080                    # 0 = no status server
+
 jobs:
   - id: 1
     name: part top grasp

@@ -32,6 +32,13 @@ modbus:
   pose_convention: xyz_mm_rpy_deg   # Fanuc W/P/R, Yaskawa, KUKA A/B/C (yaw/pitch/roll)
   heartbeat_period_ms: 100
 
+# The read-only status page for a phone or laptop at the cell, and /metrics for Prometheus.
+http:
+  bind: 0.0.0.0                 # or the address of the cell-network interface
+  port: 8080                    # 0 = no status server
+  allowed_clients:              # everything else is answered 403
+    - 192.168.10.0/24
+
 jobs:
   - id: 1
     name: housing, top grasp

@@ -39,11 +39,12 @@ target_link_libraries(pickcell_cell PUBLIC pickcell_vision pickcell_calibration 
 # The daemon's wiring: configuration, the cell service, sd_notify, logging.
 pickcell_module(pickcell_service service)
 target_link_libraries(pickcell_service PUBLIC pickcell_calibration pickcell_cell pickcell_camera
-  pickcell_modbus PkgConfig::SYSTEMD yaml-cpp Threads::Threads)
+  pickcell_modbus PkgConfig::SYSTEMD yaml-cpp Threads::Threads PRIVATE PkgConfig::HTTPLIB)
 
-# The offline pickcell command line: no camera SDK, no Modbus, no systemd.
+# The offline pickcell command line: no camera SDK, no Modbus, no systemd (`pickcell status` is an
+# HTTP client of pickcelld's status page).
 pickcell_module(pickcell_cli cli)
 target_link_libraries(pickcell_cli PUBLIC pickcell_calibration pickcell_cell pickcell_vision
-  pickcell_io yaml-cpp)
+  pickcell_io yaml-cpp PRIVATE PkgConfig::HTTPLIB)
 
 add_subdirectory(app)

@@ -34,8 +34,8 @@ pickcell_test_module(test_vision vision pickcell_vision pickcell_sim)
 pickcell_test_module(test_sim sim pickcell_sim)
 pickcell_test_module(test_calibration calibration pickcell_calibration pickcell_sim)
 pickcell_test_module(test_cell cell pickcell_cell pickcell_sim)
-pickcell_test_module(test_service service pickcell_service pickcell_sim)
-pickcell_test_module(test_cli cli pickcell_cli pickcell_sim)
+pickcell_test_module(test_service service pickcell_service pickcell_sim PkgConfig::HTTPLIB)
+pickcell_test_module(test_cli cli pickcell_cli pickcell_sim PkgConfig::HTTPLIB)
 add_dependencies(test_service pickcell)
 add_dependencies(test_cli pickcell)
 
@@ -54,6 +54,7 @@ if(PICKCELL_BUILD_BENCHMARKS)
   add_subdirectory(benchmark)
 endif()
 add_subdirectory(integration)
+add_subdirectory(fuzz)
 
 # The layout rules (README, "Development"): includes run one way; no file over 600 lines and no
 # function over 80 lines in src/ and drivers/. The self-test shows the checker sees violations.

@@ -284,7 +284,12 @@ CameraConfig parseCameraConfig(const YAML::Node& node, const std::string& file,
 }
 
 CameraConfig loadCameraConfigFile(const std::filesystem::path& path) {
-  const YAML::Node root = io::yaml_read::loadFile(path.string(), "the camera configuration");
+  const YAML::Node root = io::yaml_read::loadFile(
+      path.string(), "the camera configuration (a pickcelld.yaml, or its camera: section alone)");
+  // A camera mapping has no `camera` key: with one, this is a whole daemon configuration.
+  if (root.IsMap() && root["camera"].IsDefined()) {
+    return parseCameraConfig(root["camera"], path.string(), "camera", path.parent_path());
+  }
   return parseCameraConfig(root, path.string(), "", path.parent_path());
 }
 

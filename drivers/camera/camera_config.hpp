@@ -122,7 +122,9 @@ CameraConfig parseCameraConfig(const YAML::Node& node, const std::string& file,
                                const std::string& key_prefix,
                                const std::filesystem::path& base_dir);
 
-/// Reads a YAML file whose top level is the camera mapping. Throws pickcell::InputError.
+/// Reads the camera of a YAML file: a daemon configuration (pickcelld.yaml: its `camera:` section,
+/// the other keys unread) or a file whose top level is the camera mapping. Relative paths are
+/// resolved against the file's directory. Throws pickcell::InputError.
 CameraConfig loadCameraConfigFile(const std::filesystem::path& path);
 
 /// Creates the configured driver; gige and v4l2 come wrapped in a ReconnectingCamera when

@@ -1,16 +1,12 @@
-// pickcell-camera-probe: opens the camera of a configuration file, grabs frames and prints the
-// status and timing of each; for commissioning and for measuring grab latency.
-//
-//   pickcell-camera-probe CONFIG.yaml [COUNT] [--save DIR] [--serve-fake-gige]
-//
-// --serve-fake-gige starts Aravis' GigE Vision simulator on 127.0.0.1 in this process (use with
-// `driver: gige`, `gige: {id: 127.0.0.1, packet_size: 1400}`), to check a setup without a camera.
+// pickcell-camera-probe: opens the camera of a configuration file (a pickcelld.yaml, or a file
+// holding only its camera: section), grabs frames and prints the status and timing of each; for
+// commissioning and for measuring grab latency. See its --help.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <cstdlib>
 #include <exception>
 #include <filesystem>
+#include <iostream>
 #include <memory>
 #include <optional>
 #include <string>
@@ -21,6 +17,7 @@
 #include "camera/camera.hpp"
 #include "camera/camera_config.hpp"
 #include "camera/fake_gige_server.hpp"
+#include "io/command_line.hpp"
 
 namespace {
 
@@ -38,27 +35,41 @@ double msSince(Clock::time_point start, Clock::time_point end = Clock::now()) {
   return std::chrono::duration<double, std::milli>(end - start).count();
 }
 
-// False (usage printed) without a configuration file.
-bool parseOptions(int argc, char** argv, Options* o) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--save" && i + 1 < argc) {
-      o->save_dir = argv[++i];
-    } else if (arg == "--serve-fake-gige") {
-      o->serve_fake = true;
-    } else if (o->config_path.empty()) {
-      o->config_path = arg;
-    } else {
-      o->count = std::max(1, std::atoi(arg.c_str()));
-    }
+const pickcell::io::CommandSpec& spec() {
+  static const pickcell::io::CommandSpec spec{
+      "pickcell-camera-probe",
+      {"[OPTION]... CONFIG.yaml [COUNT]"},
+      "Opens the camera of CONFIG.yaml (a pickcelld configuration: its camera: section;\n"
+      "or a file holding only that section), grabs COUNT frames (default 10) and prints\n"
+      "the status, grab time and frame id of each, then the minimum, median and maximum\n"
+      "grab time. For commissioning a camera and measuring its grab latency.\n",
+      {},
+      {{"save", "DIR", "also write every good frame to DIR/frame_NNNN.png"},
+       {"serve-fake-gige", "",
+        "start Aravis' GigE Vision simulator on 127.0.0.1 in this process, to check a setup "
+        "without a camera (with driver: gige, gige: {id: 127.0.0.1, packet_size: 1400})"}},
+      {},
+      {{"0", "every grab delivered a frame"},
+       {"1", "a grab failed (timeout, disconnected, ...)"},
+       {"2", "usage or configuration error, or the camera cannot be opened"}}};
+  return spec;
+}
+
+Options optionsOf(const pickcell::io::ParsedArgs& parsed) {
+  using pickcell::io::UsageError;
+  Options o;
+  if (parsed.positional.empty()) throw UsageError(parsed.command, "missing CONFIG.yaml");
+  if (parsed.positional.size() > 2) {
+    throw UsageError(parsed.command, "unexpected argument '" + parsed.positional[2] + "'");
   }
-  if (o->config_path.empty()) {
-    std::fprintf(stderr,
-                 "usage: pickcell-camera-probe CONFIG.yaml [COUNT] [--save DIR] "
-                 "[--serve-fake-gige]\n");
-    return false;
+  o.config_path = parsed.positional[0];
+  if (parsed.positional.size() == 2) {
+    o.count = static_cast<int>(
+        pickcell::io::parseInteger(parsed.command, "COUNT", parsed.positional[1], 1, 1000000));
   }
-  return true;
+  o.save_dir = parsed.value("save").value_or("");
+  o.serve_fake = parsed.flag("serve-fake-gige");
+  return o;
 }
 
 // Opens the configured camera and prints what it is and how long opening took.
@@ -95,9 +106,7 @@ std::optional<double> probeOnce(Camera& camera, int index, const std::filesystem
   return ms;
 }
 
-int run(int argc, char** argv) {
-  Options opt;
-  if (!parseOptions(argc, argv, &opt)) return 2;
+int run(const Options& opt) {
   std::unique_ptr<FakeGigeServer> server;
   if (opt.serve_fake) server = std::make_unique<FakeGigeServer>();
   const std::unique_ptr<Camera> camera = openCamera(opt.config_path);
@@ -119,10 +128,20 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  Options options;
   try {
-    return run(argc, argv);
+    const pickcell::io::ParsedArgs parsed =
+        pickcell::io::parseArgs(spec(), std::vector<std::string>(argv + 1, argv + argc));
+    if (pickcell::io::answerHelpOrVersion(spec(), parsed, PICKCELL_VERSION, std::cout)) return 0;
+    options = optionsOf(parsed);
+  } catch (const pickcell::io::UsageError& e) {
+    std::cerr << pickcell::io::usageErrorText(e);
+    return pickcell::io::kExitUsage;
+  }
+  try {
+    return run(options);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "pickcell-camera-probe: %s\n", e.what());
+    std::fprintf(stderr, "pickcell-camera-probe: error: %s\n", e.what());
     return 2;
   }
 }

@@ -1,202 +1,144 @@
 // pickcell-synth: writes a synthetic cell's calibration and validation datasets with known truth.
+#include <charconv>
 #include <chrono>
-#include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstdlib>
 #include <exception>
+#include <iostream>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
-#include <string_view>
 #include <vector>
 
+#include "io/command_line.hpp"
 #include "io/errors.hpp"
 #include "sim/synth_cell.hpp"
 #include "vision/target.hpp"
 
 namespace {
 
+using pickcell::io::CommandSpec;
+using pickcell::io::ParsedArgs;
+using pickcell::io::UsageError;
 using pickcell::sim::SceneConfig;
 
-constexpr const char* kUsage =
-    "usage: pickcell-synth --out DIR [options]\n"
-    "Writes DIR/calibration/ and DIR/validation/ (pickcell dataset directories with PNG images)\n"
-    "and DIR/truth.yaml for a simulated eye-to-hand cell with known ground truth.\n"
-    "\n"
-    "options (defaults in brackets):\n"
-    "  --out DIR               output directory (required)\n"
-    "  --samples N             calibration samples [168]\n"
-    "  --validation N          validation samples, recorded with exact poses [20]\n"
-    "  --seed S                random seed; same seed and options, same files [1]\n"
-    "  --outliers N            gross pose outliers among the calibration samples [3]\n"
-    "  --robot-noise-mm X      robot translation noise, 1 sigma per axis [0.1]\n"
-    "  --robot-noise-deg X     robot rotation noise, 1 sigma per axis [0.02]\n"
-    "  --image-noise X         image noise, grey levels 1 sigma [2]\n"
-    "  --blur X                optical blur sigma, pixels [0.6]\n"
-    "  --width N, --height N   image size; focal length scales with the width [1920 x 1200]\n"
-    "  --light-on-dark         light circles on a dark board\n"
-    "  --target FILE           the board (a target.yaml) [9 x 7 asymmetric circles, 20 mm]\n"
-    "  --k1 X                  the true lens's radial distortion k1, -1..1 [-0.1]\n"
-    "  --distance-mm X         working distance camera to board [1000]\n"
-    "  --mount M               eye_to_hand or eye_in_hand [eye_to_hand]\n"
-    "  --threads N             image workers, 0 = all cores [0]\n"
-    "  --help                  this text\n";
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-long long parseInteger(const std::string& option, const std::string& text, long long min,
-                       long long max) {
-  std::size_t used = 0;
-  long long value = 0;
-  try {
-    value = std::stoll(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || text.empty() || value < min || value > max) {
-    throw UsageError(option + " expects an integer in [" + std::to_string(min) + ", " +
-                     std::to_string(max) + "], got '" + text + "'");
-  }
-  return value;
+const CommandSpec& spec() {
+  static const CommandSpec spec{
+      "pickcell-synth",
+      {"--out DIR [OPTION]..."},
+      "Writes DIR/calibration/ and DIR/validation/ (pickcell dataset directories with\n"
+      "PNG images) and DIR/truth.yaml for a simulated cell with known ground truth. The\n"
+      "same seed and options give the same files.\n",
+      {},
+      {{"out", "DIR", "output directory (required)"},
+       {"samples", "N", "calibration samples (default 168)"},
+       {"validation", "N", "validation samples, recorded with exact poses (default 20)"},
+       {"seed", "S", "random seed; same seed and options, same files (default 1)"},
+       {"outliers", "N", "gross pose outliers among the calibration samples (default 3)"},
+       {"robot-noise-mm", "X", "robot translation noise, 1 sigma per axis (default 0.1)"},
+       {"robot-noise-deg", "X", "robot rotation noise, 1 sigma per axis (default 0.02)"},
+       {"image-noise", "X", "image noise, grey levels 1 sigma (default 2)"},
+       {"blur", "X", "optical blur sigma, pixels (default 0.6)"},
+       {"width", "N", "image width; the focal length scales with it (default 1920)"},
+       {"height", "N", "image height (default 1200)"},
+       {"light-on-dark", "", "light circles on a dark board"},
+       {"target", "FILE", "the board, a target.yaml (default 9 x 7 asymmetric circles, 20 mm)"},
+       {"k1", "X", "the true lens's radial distortion k1 in [-1, 1] (default k1=-0.1)"},
+       {"distance-mm", "X", "working distance camera to board (default 1000)"},
+       {"mount", "M", "eye_to_hand or eye_in_hand (default eye_to_hand)"},
+       {"threads", "N", "image workers, 0 = all cores (default 0)"}},
+      {},
+      {{"0", "the datasets were written"},
+       {"1", "they could not be written (the message says why)"},
+       {"2", "usage or input error (the message names the option, or the file and key)"}}};
+  return spec;
 }
 
-double parseNumber(const std::string& option, const std::string& text, double min) {
-  std::size_t used = 0;
-  double value = 0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
+std::uint64_t seedOf(const ParsedArgs& parsed, std::uint64_t fallback) {
+  const auto text = parsed.value("seed");
+  if (!text) return fallback;
+  std::uint64_t seed = 0;
+  const auto result = std::from_chars(text->data(), text->data() + text->size(), seed);
+  if (text->empty() || result.ec != std::errc() || result.ptr != text->data() + text->size()) {
+    throw UsageError(parsed.command,
+                     "--seed is '" + *text + "', expected an integer 0..18446744073709551615");
   }
-  if (used != text.size() || text.empty() || !std::isfinite(value) || value < min) {
-    throw UsageError(option + " expects a number >= " + std::to_string(min) + ", got '" + text +
-                     "'");
-  }
-  return value;
+  return seed;
 }
 
-std::uint64_t parseSeed(const std::string& text) {
-  if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos) {
-    throw UsageError("--seed expects a non-negative integer, got '" + text + "'");
-  }
-  try {
-    return std::stoull(text);
-  } catch (const std::exception&) {
-    throw UsageError("--seed expects an integer below 2^64, got '" + text + "'");
-  }
-}
-
-pickcell::geometry::Mount parseMount(const std::string& text) {
+pickcell::geometry::Mount mountOf(const ParsedArgs& parsed) {
+  const std::string text = parsed.value("mount").value_or("eye_to_hand");
   if (text == "eye_to_hand") return pickcell::geometry::Mount::kEyeToHand;
   if (text == "eye_in_hand") return pickcell::geometry::Mount::kEyeInHand;
-  throw UsageError("--mount expects eye_to_hand or eye_in_hand, got '" + text + "'");
+  throw UsageError(parsed.command,
+                   "--mount is '" + text + "', expected eye_to_hand or eye_in_hand");
 }
 
 struct Arguments {
   std::string out;
   SceneConfig config;
   int threads = 0;
-  bool help = false;
 };
 
-Arguments parseArguments(int argc, char** argv) {
+int integerOf(const ParsedArgs& parsed, const std::string& name, int fallback, int min, int max) {
+  return static_cast<int>(parsed.integer(name, min, max).value_or(fallback));
+}
+
+std::string shortText(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", value);
+  return text;
+}
+
+double numberOf(const ParsedArgs& parsed, const std::string& name, double fallback, double min,
+                double max) {
+  const std::string expected = max == std::numeric_limits<double>::max()
+                                   ? "a number >= " + shortText(min)
+                                   : "a number in " + shortText(min) + ".." + shortText(max);
+  return parsed.number(name, min, max, expected).value_or(fallback);
+}
+
+Arguments argumentsOf(const ParsedArgs& parsed) {
+  constexpr double kAny = std::numeric_limits<double>::max();
+  if (!parsed.positional.empty()) {
+    throw UsageError(parsed.command, "unexpected argument '" + parsed.positional[0] + "'");
+  }
   Arguments args;
-  std::optional<int> width;
-  std::optional<int> height;
-  for (int i = 1; i < argc; ++i) {
-    std::string option = argv[i];
-    std::optional<std::string> inline_value;
-    if (const auto eq = option.find('='); option.rfind("--", 0) == 0 && eq != std::string::npos) {
-      inline_value = option.substr(eq + 1);
-      option = option.substr(0, eq);
-    }
-    auto value = [&]() -> std::string {
-      if (inline_value) return *inline_value;
-      if (i + 1 >= argc) throw UsageError(option + " expects a value");
-      return argv[++i];
-    };
-    SceneConfig& c = args.config;
-    if (option == "--help" || option == "-h") {
-      args.help = true;
-    } else if (option == "--out") {
-      args.out = value();
-      if (args.out.empty()) throw UsageError("--out expects a directory, got ''");
-    } else if (option == "--samples") {
-      c.calibration_samples = static_cast<int>(parseInteger(option, value(), 1, 100000));
-    } else if (option == "--validation") {
-      c.validation_samples = static_cast<int>(parseInteger(option, value(), 0, 100000));
-    } else if (option == "--seed") {
-      c.seed = parseSeed(value());
-    } else if (option == "--outliers") {
-      c.outliers = static_cast<int>(parseInteger(option, value(), 0, 100000));
-    } else if (option == "--robot-noise-mm") {
-      c.robot_noise_mm = parseNumber(option, value(), 0);
-    } else if (option == "--robot-noise-deg") {
-      c.robot_noise_deg = parseNumber(option, value(), 0);
-    } else if (option == "--image-noise") {
-      c.render.noise_sigma = parseNumber(option, value(), 0);
-    } else if (option == "--blur") {
-      c.render.blur_sigma_px = parseNumber(option, value(), 0);
-    } else if (option == "--width") {
-      width = static_cast<int>(parseInteger(option, value(), 16, 20000));
-    } else if (option == "--height") {
-      height = static_cast<int>(parseInteger(option, value(), 16, 20000));
-    } else if (option == "--light-on-dark") {
-      if (inline_value) throw UsageError("--light-on-dark takes no value");
-      c.render.light_on_dark = true;
-    } else if (option == "--target") {
-      c.target = pickcell::vision::loadTargetFile(value());
-    } else if (option == "--k1") {
-      const double k1 = parseNumber(option, value(), -1.0);
-      if (k1 > 1.0) throw UsageError("--k1 expects a number in [-1, 1], got " + std::to_string(k1));
-      c.true_camera.distortion[0] = k1;
-    } else if (option == "--distance-mm") {
-      c.working_distance_mm = parseNumber(option, value(), 1.0);
-    } else if (option == "--mount") {
-      c.mount = parseMount(value());
-    } else if (option == "--threads") {
-      args.threads = static_cast<int>(parseInteger(option, value(), 0, 256));
-    } else {
-      throw UsageError("unknown option '" + option + "' (see --help)");
-    }
+  args.out = parsed.value("out").value_or("");
+  if (args.out.empty()) throw UsageError(parsed.command, "--out DIR is required");
+  SceneConfig& c = args.config;
+  c.calibration_samples = integerOf(parsed, "samples", c.calibration_samples, 1, 100000);
+  c.validation_samples = integerOf(parsed, "validation", c.validation_samples, 0, 100000);
+  c.seed = seedOf(parsed, c.seed);
+  c.outliers = integerOf(parsed, "outliers", c.outliers, 0, 100000);
+  if (c.outliers > c.calibration_samples) {
+    throw UsageError(parsed.command, "--outliers is " + std::to_string(c.outliers) +
+                                         ", expected at most --samples (" +
+                                         std::to_string(c.calibration_samples) + ")");
   }
-  if (args.help) return args;
-  if (args.out.empty()) throw UsageError("--out DIR is required");
-  if (args.config.outliers > args.config.calibration_samples) {
-    throw UsageError("--outliers expects at most --samples (" +
-                     std::to_string(args.config.calibration_samples) + "), got " +
-                     std::to_string(args.config.outliers));
+  c.robot_noise_mm = numberOf(parsed, "robot-noise-mm", c.robot_noise_mm, 0, kAny);
+  c.robot_noise_deg = numberOf(parsed, "robot-noise-deg", c.robot_noise_deg, 0, kAny);
+  c.render.noise_sigma = numberOf(parsed, "image-noise", c.render.noise_sigma, 0, kAny);
+  c.render.blur_sigma_px = numberOf(parsed, "blur", c.render.blur_sigma_px, 0, kAny);
+  c.render.light_on_dark = c.render.light_on_dark || parsed.flag("light-on-dark");
+  if (const auto target = parsed.value("target")) {
+    c.target = pickcell::vision::loadTargetFile(*target);
   }
+  c.true_camera.distortion[0] = numberOf(parsed, "k1", c.true_camera.distortion[0], -1, 1);
+  c.working_distance_mm = numberOf(parsed, "distance-mm", c.working_distance_mm, 1, kAny);
+  c.mount = mountOf(parsed);
+  args.threads = integerOf(parsed, "threads", 0, 0, 256);
+  const auto width = parsed.integer("width", 16, 20000);
+  const auto height = parsed.integer("height", 16, 20000);
   if (width || height) {
-    pickcell::sim::setImageSize(args.config, width.value_or(args.config.true_camera.width),
-                                  height.value_or(args.config.true_camera.height));
+    pickcell::sim::setImageSize(c, static_cast<int>(width.value_or(c.true_camera.width)),
+                                static_cast<int>(height.value_or(c.true_camera.height)));
   }
   return args;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  Arguments args;
-  try {
-    args = parseArguments(argc, argv);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "pickcell-synth: %s\n", e.what());
-    return 2;
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "pickcell-synth: %s\n", e.what());
-    return 2;
-  } catch (const pickcell::InputError& e) {
-    std::fprintf(stderr, "pickcell-synth: %s\n", e.what());
-    return 2;
-  }
-  if (args.help) {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
+int writeCell(const Arguments& args) {
   try {
     const auto start = std::chrono::steady_clock::now();
     const auto cell = pickcell::sim::generateCell(args.config);
@@ -209,11 +151,34 @@ int main(int argc, char** argv) {
                 cell.calibration.size(), cell.validation.size(), cell.outlier_indices.size(),
                 args.out.c_str(), seconds);
   } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "pickcell-synth: %s\n", e.what());
+    std::fprintf(stderr, "pickcell-synth: error: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "pickcell-synth: %s\n", e.what());
+    std::fprintf(stderr, "pickcell-synth: error: %s\n", e.what());
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Arguments args;
+  try {
+    const ParsedArgs parsed =
+        pickcell::io::parseArgs(spec(), std::vector<std::string>(argv + 1, argv + argc));
+    if (pickcell::io::answerHelpOrVersion(spec(), parsed, PICKCELL_VERSION, std::cout)) return 0;
+    args = argumentsOf(parsed);
+  } catch (const UsageError& e) {
+    std::cerr << pickcell::io::usageErrorText(e);
+    return pickcell::io::kExitUsage;
+  } catch (const pickcell::InputError& e) {
+    std::cerr << "pickcell-synth: error: " << e.what() << "\n";
+    return pickcell::io::kExitUsage;
+  } catch (const std::invalid_argument& e) {  // an impossible combination (setImageSize)
+    std::cerr << "pickcell-synth: error: " << e.what() << "\n";
+    return pickcell::io::kExitUsage;
+  }
+  std::cout.flush();
+  return writeCell(args);
 }

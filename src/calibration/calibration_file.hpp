@@ -1,5 +1,5 @@
 // The calibration file that `pickcell calibrate` writes and `pickcell verify` and the cell read
-// (format in README.md, "Calibration file").
+// (format in README.md, "The calibration file").
 #pragma once
 
 #include <filesystem>

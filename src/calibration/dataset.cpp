@@ -419,16 +419,29 @@ void readSettings(const fs::path& dataset_file, Dataset& dataset) {
     }
     dataset.pose_format = *format;
   }
+  // A robot whose poses scatter by more than 100 mm or 30 deg (1 sigma) cannot be calibrated:
+  // such a value is a typo or another unit.
   for (const char* key : {"robot_sigma_mm", "robot_sigma_deg"}) {
     if (auto v = map.optionalNumber(key)) {
-      if (*v < 0) map.fail(key, "is " + numberText(*v) + ", expected a noise level >= 0");
-      (std::string_view(key) == "robot_sigma_mm" ? dataset.robot_sigma_mm
-                                                 : dataset.robot_sigma_deg) = *v;
+      const bool mm = std::string_view(key) == "robot_sigma_mm";
+      if (*v < 0 || *v > (mm ? 100.0 : 30.0)) {
+        map.fail(key, "is " + numberText(*v) + ", expected a noise level 0.." +
+                          (mm ? "100 (mm)" : "30 (deg)") + ", 1 sigma per axis");
+      }
+      (mm ? dataset.robot_sigma_mm : dataset.robot_sigma_deg) = *v;
     }
   }
 }
 
 }  // namespace
+
+void checkIntrinsicsMode(const Dataset& dataset, IntrinsicsMode mode) {
+  if (mode != IntrinsicsMode::kFixed || !dataset.camera || dataset.camera->calibrated) return;
+  throw InputError(dataset.camera_file, dataset.camera_calibrated_line, "calibrated",
+                   "is false (nominal values), but --intrinsics fixed would use them as they "
+                   "are; use --intrinsics refine (the default for calibrated: false) or "
+                   "estimate, or set calibrated: true if these are a calibration's values");
+}
 
 std::string_view mountName(Mount mount) {
   return mount == Mount::kEyeInHand ? "eye_in_hand" : "eye_to_hand";
@@ -502,7 +515,12 @@ Dataset loadDataset(const fs::path& directory) {
   dataset.target = vision::loadTargetFile((directory / "target.yaml").string());
 
   const fs::path camera_file = directory / "camera.yaml";
-  if (fs::exists(camera_file, ec)) dataset.camera = vision::loadCameraFile(camera_file);
+  if (fs::exists(camera_file, ec)) {
+    dataset.camera = vision::loadCameraFile(camera_file);
+    dataset.camera_file = camera_file.string();
+    const YAML::Node root = io::yaml_read::loadFile(dataset.camera_file, "camera intrinsics");
+    dataset.camera_calibrated_line = io::yaml_read::lineOf(root["calibrated"]);
+  }
 
   const fs::path poses = directory / "poses.csv";
   dataset.poses_file = poses.string();

@@ -30,6 +30,8 @@ struct Dataset {
   std::filesystem::path directory;
   vision::TargetSpec target;
   std::optional<vision::CameraIntrinsics> camera;  ///< absent without camera.yaml
+  std::string camera_file;         ///< path of camera.yaml (when there is one), for messages
+  int camera_calibrated_line = 0;  ///< line of its `calibrated` key, for messages
   Mount mount = Mount::kEyeToHand;
   geometry::PoseConvention pose_format = geometry::PoseConvention::kXyzMmRpyDeg;
   std::vector<DatasetEntry> entries;
@@ -47,6 +49,12 @@ Dataset loadDataset(const std::filesystem::path& directory);
 std::vector<DatasetEntry> parsePosesCsv(std::string_view text, const std::string& file,
                                         geometry::PoseConvention format,
                                         const std::filesystem::path& image_dir);
+
+/// Whether `mode` may be used with the dataset's camera.yaml: `fixed` takes the intrinsics as
+/// they are, so it needs `calibrated: true`; nominal (datasheet) values held fixed give errors of
+/// several mm with a good-looking fit. Throws pickcell::InputError naming camera.yaml, the line
+/// and the key `calibrated`. Without camera.yaml nothing is checked (see solverOptions).
+void checkIntrinsicsMode(const Dataset& dataset, IntrinsicsMode mode);
 
 /// File and command-line names: eye_to_hand / eye_in_hand; fixed / refine / estimate.
 std::string_view mountName(Mount mount);

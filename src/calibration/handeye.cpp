@@ -419,6 +419,7 @@ std::string fillReport(const BundleSolver& solver, const std::vector<View>& view
 
 Result calibrate(const std::vector<Eigen::Vector3d>& object_points,
                  const std::vector<Sample>& samples, const Options& options) {
+  quietSolverLog();
   const Clocks started;
   Result result = blankResult(samples, options.mount);
   auto finish = [&](Status status, std::string message) {

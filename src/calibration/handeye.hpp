@@ -154,6 +154,14 @@ struct Result {
   std::vector<SampleReport> samples;  ///< in input order
 };
 
+/// Ceres logs through glog, which writes to stderr when the program has not set it up: one
+/// solve that meets a singular step prints a line per iteration, a failed evaluation about a
+/// hundred. calibrate() reports the solver's outcome in Result::status and message instead, so
+/// this lets only glog's fatal messages through (glog's own process-wide setting, set once).
+/// calibrate() calls it; a program whose other threads use Ceres (vision's PnP) calls it first,
+/// before they start.
+void quietSolverLog();
+
 /// Calibrates. `object_points` are the target's points in mm (vision::objectPoints()).
 /// The result does not depend on the order of `samples`.
 Result calibrate(const std::vector<Eigen::Vector3d>& object_points,

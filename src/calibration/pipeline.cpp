@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <mutex>
 #include <string>
@@ -174,6 +175,7 @@ IntrinsicsMode defaultIntrinsicsMode(const Dataset& dataset) {
 }
 
 Options solverOptions(const Dataset& dataset, IntrinsicsMode mode, const ImageSize& size) {
+  checkIntrinsicsMode(dataset, mode);
   Options options;
   options.mount = dataset.mount;
   options.intrinsics_mode = mode;
@@ -189,6 +191,22 @@ Options solverOptions(const Dataset& dataset, IntrinsicsMode mode, const ImageSi
   if (dataset.robot_sigma_deg) options.robot_sigma_deg = *dataset.robot_sigma_deg;
   if (dataset.robot_sigma_mm || dataset.robot_sigma_deg) options.estimate_robot_sigma = false;
   return options;
+}
+
+std::vector<std::string> solveWarnings(const Dataset& dataset, const CalibrationRecord& record) {
+  std::vector<std::string> warnings;
+  if (record.used < kRecommendedMinSamples) {
+    char sigma[96];
+    std::snprintf(sigma, sizeof sigma, "1 sigma %.3g mm %.3g deg", record.camera_sigma_mm,
+                  record.camera_sigma_deg);
+    warnings.push_back(dataset.poses_file + ": the calibration rests on " +
+                       std::to_string(record.used) + " samples (" + std::to_string(record.total) +
+                       " rows, " + std::to_string(record.detected) + " detected), " + sigma +
+                       "; it needs at least " + std::to_string(kRecommendedMinSamples) +
+                       " to be trustworthy, 20 to 200 are recommended (README, \"Calibrating a "
+                       "cell\")");
+  }
+  return warnings;
 }
 
 std::string failureText(const vision::Detection& detection) {

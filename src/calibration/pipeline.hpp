@@ -64,8 +64,19 @@ std::vector<Sample> samplesFrom(const Dataset& dataset, const DetectionRun& run,
 IntrinsicsMode defaultIntrinsicsMode(const Dataset& dataset);
 
 /// The solver options for the dataset: its mount, camera.yaml (or just the image size), and the
-/// robot noise of dataset.yaml, which is then used as given instead of estimated.
+/// robot noise of dataset.yaml, which is then used as given instead of estimated. Throws
+/// pickcell::InputError for a mode camera.yaml does not allow (checkIntrinsicsMode).
 Options solverOptions(const Dataset& dataset, IntrinsicsMode mode, const ImageSize& size);
+
+/// Below this many samples in the solution a calibration is not trustworthy (the research
+/// report's 4-pose solve: 1 sigma 7.5 mm); commissioning's min_samples default is the same.
+constexpr int kRecommendedMinSamples = 15;
+
+/// What a user should read before trusting a successful solve, one sentence each (pickcell
+/// calibrate prints them as "pickcell: warning: ..."): a solution resting on fewer than
+/// kRecommendedMinSamples samples, naming poses.csv, the counts, the 1 sigma and what is
+/// recommended. Empty when there is nothing to say.
+std::vector<std::string> solveWarnings(const Dataset& dataset, const CalibrationRecord& record);
 
 /// Why an image was left out: the detector's reason, or "target not found".
 std::string failureText(const vision::Detection& detection);

@@ -1,10 +1,12 @@
 // The joint Ceres problem over every detected point of every sample (errors-in-variables).
 #include <memory>
+#include <mutex>
 
 #include <Eigen/Cholesky>
 
 #include <ceres/ceres.h>
 #include <ceres/manifold.h>
+#include <glog/logging.h>
 
 #include "calibration/closed_form.hpp"
 #include "calibration/cost_functions.hpp"
@@ -390,3 +392,12 @@ ViewStats Bundle::stats(int view_index, const NoiseModel& noise, bool with_infor
 }
 
 }  // namespace pickcell::calibration::internal
+
+namespace pickcell::calibration {
+
+void quietSolverLog() {
+  static std::once_flag once;  // glog's flag is process-wide; so is setting it
+  std::call_once(once, [] { FLAGS_minloglevel = google::GLOG_FATAL; });
+}
+
+}  // namespace pickcell::calibration

@@ -157,6 +157,7 @@ void CellController::cycleLoop() {
   dispatch(ControllerEvent::kBootDone);
   while (!stop_.load()) {
     markAlive();
+    if (hooks_.between_cycles) hooks_.between_cycles();
     if (const auto event = waitForEvent()) dispatch(*event);
   }
   dispatch(ControllerEvent::kShutdown);

@@ -56,6 +56,10 @@ struct ControllerHooks {
   /// Called once per answered request (for the log), including kBusy answers and results that
   /// were superseded (published = false). May be empty.
   std::function<void(const CycleOutcome&)> cycle_done;
+  /// Called on the cycle thread between two requests, never during one: after each handled
+  /// event and at least every idle_poll while idle. For work that must not overlap a cycle (the
+  /// daemon's SIGHUP reload, its calibration file check). Must be quick. May be empty.
+  std::function<void()> between_cycles;
   std::chrono::milliseconds watchdog_interval{1000};
 };
 

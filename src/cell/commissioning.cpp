@@ -68,6 +68,12 @@ bool Commissioning::solving() const {
   return registers_.solve_state == SolveState::kRunning;
 }
 
+void Commissioning::setCalibrationSource(CalibrationSource source) {
+  const std::lock_guard lock(mutex_);
+  registers_.source = pick_.hasCalibration() ? source : CalibrationSource::kNone;
+  publishLocked();
+}
+
 CommissioningRegisters Commissioning::registers() const {
   const std::lock_guard lock(mutex_);
   return registers_;

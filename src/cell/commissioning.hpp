@@ -75,6 +75,9 @@ class Commissioning : public RequestHandler {
   std::chrono::milliseconds grabTimeout() const override { return pick_.grabTimeout(); }
   std::string readyText() const override { return pick_.readyText(); }
 
+  /// After the pick cycle's calibration was replaced from outside (the daemon's SIGHUP reload):
+  /// where it came from, for the `source` register. Call from the thread that runs run().
+  void setCalibrationSource(CalibrationSource source);
   /// True while a background solve runs (tests and the benchmark wait on it).
   bool solving() const;
   /// A copy of the commissioning registers' values.

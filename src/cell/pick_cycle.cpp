@@ -235,6 +235,15 @@ void PickCycle::setCalibration(std::optional<CellCalibration> calibration) {
   config_.calibration = std::move(calibration);
 }
 
+void PickCycle::reconfigure(PickCycleConfig config) {
+  validateConfig(config, frames_);
+  std::vector<std::vector<Eigen::Vector3d>> object_points;
+  object_points.reserve(config.jobs.size());
+  for (const Job& job : config.jobs) object_points.push_back(vision::objectPoints(job.target));
+  config_ = std::move(config);
+  object_points_ = std::move(object_points);
+}
+
 bool PickCycle::setGrasp(std::uint16_t job_id, const geometry::Transform& work_T_flange) {
   if (!isRigid(work_T_flange)) return false;
   const auto it = std::find_if(config_.jobs.begin(), config_.jobs.end(),

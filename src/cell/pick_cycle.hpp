@@ -155,6 +155,10 @@ class PickCycle : public RequestHandler {
   /// Validated as in the constructor: throws pickcell::InputError and keeps the old one.
   /// Call from the thread that runs run().
   void setCalibration(std::optional<CellCalibration> calibration);
+  /// Replaces the whole configuration at once (the daemon's SIGHUP reload): jobs, workspace,
+  /// limits and calibration. Validated as in the constructor: throws pickcell::InputError and
+  /// keeps the old one. Call from the thread that runs run(), between requests.
+  void reconfigure(PickCycleConfig config);
   /// Replaces a job's grasp (teach_grasp). False (nothing changed) for an unknown job or a
   /// transform that is not rigid. Call from the thread that runs run().
   bool setGrasp(std::uint16_t job_id, const geometry::Transform& work_T_flange);

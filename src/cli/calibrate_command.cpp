@@ -1,5 +1,7 @@
 // pickcell calibrate and pickcell verify.
+#include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <set>
 
 #include "cli/cli.hpp"
@@ -29,6 +31,12 @@ using calibration::solverOptions;
 // The solver needs at least this many detected views.
 constexpr std::size_t kMinSamples = calibration::kMinSolveSamples;
 
+std::string fixed(double value, int decimals) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", decimals, value);
+  return text;
+}
+
 IntrinsicsMode chooseIntrinsicsMode(const std::string& command, const Dataset& dataset,
                                     const std::optional<std::string>& requested) {
   if (!requested) return calibration::defaultIntrinsicsMode(dataset);
@@ -42,6 +50,8 @@ IntrinsicsMode chooseIntrinsicsMode(const std::string& command, const Dataset& d
                                   (dataset.directory / "camera.yaml").string() +
                                   "; without it use --intrinsics estimate");
   }
+  // Before the long part: nominal intrinsics cannot be held fixed.
+  calibration::checkIntrinsicsMode(dataset, *mode);
   return *mode;
 }
 
@@ -90,16 +100,68 @@ void checkSample(const vision::CameraIntrinsics& camera,
   out.error = calibration::poseError(out.recorded, out.predicted);
 }
 
-int printVerifyReport(calibration::VerifyReport& report, bool json, const Console& console) {
+// --max-position-mm / --max-rotation-deg: a limit on the max |error| row of the report.
+struct Limits {
+  std::optional<double> position_mm;
+  std::optional<double> rotation_deg;
+  bool any() const { return position_mm || rotation_deg; }
+};
+
+Limits limitsOf(const ParsedArgs& parsed) {
+  const double huge = std::numeric_limits<double>::max();
+  return {parsed.number("max-position-mm", 0, huge, "a distance in mm >= 0"),
+          parsed.number("max-rotation-deg", 0, huge, "an angle in deg >= 0")};
+}
+
+// The limits exceeded by `stats`, one message each (empty: within them).
+std::vector<std::string> exceededLimits(const calibration::ErrorStats& stats,
+                                        const Limits& limits) {
+  std::vector<std::string> failed;
+  const auto check = [&](const std::optional<double>& limit, double value, const char* what,
+                         const char* option, const char* unit) {
+    if (!limit || value <= *limit) return;
+    failed.push_back(std::string(what) + " " + fixed(value, 4) + " " + unit + " exceeds " + option +
+                     " " + fixed(*limit, 4));
+  };
+  check(limits.position_mm, stats.max_abs.position_mm, "max |position error|", "--max-position-mm",
+        "mm");
+  check(limits.rotation_deg, stats.max_abs.rotation_deg, "max |rotation angle|",
+        "--max-rotation-deg", "deg");
+  return failed;
+}
+
+int printVerifyReport(calibration::VerifyReport& report, bool json, const Limits& limits,
+                      const Console& console) {
   calibration::finishReport(report);
+  const bool checked = report.stats.count > 0;
+  const std::vector<std::string> failed =
+      checked ? exceededLimits(report.stats, limits) : std::vector<std::string>{};
   if (json) {
-    console.out << calibration::report::toJson(calibration::report::verifyDocument(report));
+    io::Document doc = calibration::report::verifyDocument(report);
+    if (limits.any()) {
+      doc["limits"] = {
+          {"max_position_mm", limits.position_mm ? io::Document(*limits.position_mm) : nullptr},
+          {"max_rotation_deg", limits.rotation_deg ? io::Document(*limits.rotation_deg) : nullptr},
+          {"passed", checked && failed.empty()}};
+    }
+    console.out << calibration::report::toJson(doc);
   } else {
     console.out << calibration::report::verifyTable(report);
   }
-  if (report.stats.count == 0) {
+  if (!checked) {
     console.err << "pickcell: error: no sample could be checked (see the reasons above)\n";
     return kExitNoResult;
+  }
+  for (const std::string& f : failed) {
+    console.err << "pickcell: error: accuracy check failed: " << f << " (over "
+                << report.stats.count << " samples)\n";
+  }
+  if (!failed.empty()) return kExitNoResult;
+  if (limits.any() && !console.quiet) {
+    console.err << "pickcell: note: within the limits over " << report.stats.count
+                << " samples: max |position error| " << fixed(report.stats.max_abs.position_mm, 4)
+                << " mm, max |rotation angle| " << fixed(report.stats.max_abs.rotation_deg, 4)
+                << " deg\n";
   }
   return kExitOk;
 }
@@ -116,7 +178,7 @@ std::vector<calibration::VerifiedSample> blankSamples(const Dataset& dataset,
 }
 
 int verifyHoldout(const Dataset& dataset, const std::string& calibration_path, bool json,
-                  const Console& console) {
+                  const Limits& limits, const Console& console) {
   const calibration::CalibrationRecord cal = calibration::readCalibrationFile(calibration_path);
   if (cal.mount != dataset.mount) {
     throw InputError((dataset.directory / "dataset.yaml").string(), 0, "mount",
@@ -159,10 +221,10 @@ int verifyHoldout(const Dataset& dataset, const std::string& calibration_path, b
     checkSample(cal.camera, points, run.detections[i], cal.mount, cal.robot_T_camera,
                 cal.robot_T_target, vision::featureRadiusMm(dataset.target), report.samples[i]);
   }
-  return printVerifyReport(report, json, console);
+  return printVerifyReport(report, json, limits, console);
 }
 
-int verifyLeaveOneOut(const Dataset& dataset, IntrinsicsMode mode, bool json,
+int verifyLeaveOneOut(const Dataset& dataset, IntrinsicsMode mode, bool json, const Limits& limits,
                       const Console& console) {
   const DetectionRun run = detectWithCache(
       dataset, dataset.camera ? cameraSize(*dataset.camera) : std::nullopt, "camera.yaml",
@@ -202,44 +264,55 @@ int verifyLeaveOneOut(const Dataset& dataset, IntrinsicsMode mode, bool json,
                 vision::featureRadiusMm(dataset.target), out);
   }
   if (console.err_is_terminal) console.err << "\n";
-  return printVerifyReport(report, json, console);
+  return printVerifyReport(report, json, limits, console);
 }
 
-std::string onePositional(const std::string& command, const ParsedArgs& parsed,
-                          const std::string& what) {
-  if (parsed.positional.empty()) throw UsageError(command, "missing " + what);
+std::string onePositional(const ParsedArgs& parsed, const std::string& what) {
+  if (parsed.positional.empty()) throw UsageError(parsed.command, "missing " + what);
   if (parsed.positional.size() > 1) {
-    throw UsageError(command, "unexpected argument '" + parsed.positional[1] + "'");
+    throw UsageError(parsed.command, "unexpected argument '" + parsed.positional[1] + "'");
   }
   return parsed.positional[0];
 }
 
+// The output file's directory must exist: fail before the long part.
+void checkWritable(const fs::path& out_path) {
+  const fs::path dir = out_path.has_parent_path() ? out_path.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) {
+    throw InputError(out_path.string(), 0, "",
+                     "cannot be written: directory '" + dir.string() + "' does not exist");
+  }
+  if (fs::is_directory(out_path, ec)) {
+    throw InputError(out_path.string(), 0, "", "cannot be written: it is a directory");
+  }
+}
+
+// calibrate --quiet: the result in one line.
+std::string resultLine(const calibration::CalibrationRecord& r, const fs::path& out_path) {
+  std::string line = "calibrated: " + std::to_string(r.used) + " of " + std::to_string(r.total) +
+                     " images used (" + std::to_string(r.outliers) + " outliers), reprojection " +
+                     fixed(r.rms_px, 3) + " px RMS";
+  if (r.camera_sigma_mm > 0 || r.camera_sigma_deg > 0) {
+    line += ", " + std::string(calibration::cameraKey(r.mount)) + " 1-sigma " +
+            fixed(r.camera_sigma_mm, 3) + " mm, " + fixed(r.camera_sigma_deg, 4) + " deg";
+  }
+  return line + "; written to " + out_path.string() + "\n";
+}
+
 }  // namespace
 
-int runCalibrate(const std::vector<std::string>& args, const Console& console) {
-  const ParsedArgs parsed = parseArgs("calibrate", args, {"out", "intrinsics"}, {"json"});
-  if (parsed.help) {
-    console.out << calibrateUsage();
-    return kExitOk;
-  }
-  const fs::path directory = onePositional("calibrate", parsed, "DATASET (a dataset directory)");
+int runCalibrate(const ParsedArgs& parsed, const Console& loud_console) {
+  const Console console{loud_console.out, loud_console.err,
+                        loud_console.err_is_terminal && !parsed.flag("quiet"),
+                        loud_console.quiet || parsed.flag("quiet")};
+  const fs::path directory = onePositional(parsed, "DATASET (a dataset directory)");
   const Dataset dataset = calibration::loadDataset(directory);
   const IntrinsicsMode mode =
-      chooseIntrinsicsMode("calibrate", dataset, parsed.value("intrinsics"));
+      chooseIntrinsicsMode(parsed.command, dataset, parsed.value("intrinsics"));
   const fs::path out_path =
       parsed.value("out") ? fs::path(*parsed.value("out")) : directory / "calibration.yaml";
-  // Fail before the long part if the output cannot be written there.
-  {
-    const fs::path dir = out_path.has_parent_path() ? out_path.parent_path() : fs::path(".");
-    std::error_code ec;
-    if (!fs::is_directory(dir, ec)) {
-      throw InputError(out_path.string(), 0, "",
-                       "cannot be written: directory '" + dir.string() + "' does not exist");
-    }
-    if (fs::is_directory(out_path, ec)) {
-      throw InputError(out_path.string(), 0, "", "cannot be written: it is a directory");
-    }
-  }
+  checkWritable(out_path);
 
   // The detections go beside the calibration file; the dataset's default ones are reused too.
   const fs::path detections_file = calibration::detectionCachePath(out_path);
@@ -260,12 +333,20 @@ int runCalibrate(const std::vector<std::string>& args, const Console& console) {
     reportSolverFailure(result, console.err);
     return kExitNoResult;
   }
-  if (!result.message.empty()) console.err << "pickcell: note: " << result.message << "\n";
+  if (!result.message.empty() && !console.quiet) {
+    console.err << "pickcell: note: " << result.message << "\n";
+  }
 
   const calibration::CalibrationRecord record = makeRecord(dataset, run, index, result, mode);
+  // Warnings are not chatter: --quiet prints them too.
+  for (const std::string& warning : calibration::solveWarnings(dataset, record)) {
+    console.err << "pickcell: warning: " << warning << "\n";
+  }
   calibration::writeCalibrationFile(out_path, record);
   if (parsed.flag("json")) {
     console.out << calibration::report::toJson(calibration::report::calibrationDocument(record));
+  } else if (console.quiet) {
+    console.out << resultLine(record, out_path);
   } else {
     console.out << calibration::report::calibrationSummary(record);
     console.out << "\nwritten to " << out_path.string() << "\n";
@@ -273,31 +354,27 @@ int runCalibrate(const std::vector<std::string>& args, const Console& console) {
   return kExitOk;
 }
 
-int runVerify(const std::vector<std::string>& args, const Console& console) {
-  const ParsedArgs parsed =
-      parseArgs("verify", args, {"calibration", "intrinsics"}, {"json", "leave-one-out"});
-  if (parsed.help) {
-    console.out << verifyUsage();
-    return kExitOk;
-  }
-  const fs::path directory = onePositional("verify", parsed, "DATASET (a dataset directory)");
+int runVerify(const ParsedArgs& parsed, const Console& console) {
+  const fs::path directory = onePositional(parsed, "DATASET (a dataset directory)");
   const bool loo = parsed.flag("leave-one-out");
   const auto calibration_file = parsed.value("calibration");
   if (loo == calibration_file.has_value()) {
-    throw UsageError("verify", loo ? "give --calibration FILE or --leave-one-out, not both"
-                                   : "give --calibration FILE (or --leave-one-out)");
+    throw UsageError(parsed.command, loo ? "give --calibration FILE or --leave-one-out, not both"
+                                         : "give --calibration FILE (or --leave-one-out)");
   }
   if (!loo && parsed.value("intrinsics")) {
-    throw UsageError("verify",
+    throw UsageError(parsed.command,
                      "--intrinsics only goes with --leave-one-out (the calibration "
                      "file holds the intrinsics)");
   }
+  const Limits limits = limitsOf(parsed);
   const Dataset dataset = calibration::loadDataset(directory);
   if (loo) {
-    const IntrinsicsMode mode = chooseIntrinsicsMode("verify", dataset, parsed.value("intrinsics"));
-    return verifyLeaveOneOut(dataset, mode, parsed.flag("json"), console);
+    const IntrinsicsMode mode =
+        chooseIntrinsicsMode(parsed.command, dataset, parsed.value("intrinsics"));
+    return verifyLeaveOneOut(dataset, mode, parsed.flag("json"), limits, console);
   }
-  return verifyHoldout(dataset, *calibration_file, parsed.flag("json"), console);
+  return verifyHoldout(dataset, *calibration_file, parsed.flag("json"), limits, console);
 }
 
 }  // namespace pickcell::cli

@@ -104,22 +104,17 @@ int printViews(const Dataset& dataset, const std::vector<View>& views, bool json
 
 }  // namespace
 
-int runDetect(const std::vector<std::string>& args, const Console& console) {
-  const ParsedArgs parsed = parseArgs("detect", args, {}, {"json"});
-  if (parsed.help) {
-    console.out << detectUsage();
-    return kExitOk;
-  }
+int runDetect(const ParsedArgs& parsed, const Console& console) {
   if (parsed.positional.size() != 1) {
-    throw UsageError("detect", parsed.positional.empty()
-                                   ? "missing DATASET (a dataset directory)"
-                                   : "unexpected argument '" + parsed.positional[1] + "'");
+    throw UsageError(parsed.command, parsed.positional.empty()
+                                         ? "missing DATASET (a dataset directory)"
+                                         : "unexpected argument '" + parsed.positional[1] + "'");
   }
   const Dataset dataset = calibration::loadDataset(parsed.positional[0]);
   const calibration::DetectionRun run = detectWithCache(
       dataset, dataset.camera ? calibration::cameraSize(*dataset.camera) : std::nullopt,
       "camera.yaml", {datasetDetectionsFile(dataset)}, datasetDetectionsFile(dataset), console);
-  if (!dataset.camera) {
+  if (!dataset.camera && !console.quiet) {
     console.err << "pickcell: note: no camera.yaml in " << dataset.directory.string()
                 << ": image points only, no camera_T_target\n";
   }

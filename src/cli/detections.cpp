@@ -33,7 +33,7 @@ calibration::DetectionRun detectWithCache(const calibration::Dataset& dataset,
     calibration::DetectionCache read = calibration::readDetectionCache(
         file, key, dataset.target.pointCount(), &note, &warning);
     if (!warning.empty()) console.err << "pickcell: warning: " << warning << "\n";
-    if (!note.empty()) console.err << "pickcell: note: " << note << "\n";
+    if (!note.empty() && !console.quiet) console.err << "pickcell: note: " << note << "\n";
     for (auto& image : read.images) cache.images.push_back(std::move(image));
     sources.push_back(file.string());
   }
@@ -41,7 +41,7 @@ calibration::DetectionRun detectWithCache(const calibration::Dataset& dataset,
       calibration::detectAll(dataset, expected, expected_source,
                              console.err_is_terminal ? &console.err : nullptr, 0, &cache);
   const std::size_t total = dataset.entries.size();
-  if (!sources.empty()) {
+  if (!sources.empty() && !console.quiet) {
     console.err << "pickcell: note: reused " << run.reused << " of " << total
                 << " detections from " << sources.front()
                 << (sources.size() > 1 ? " and " + sources.back() : std::string()) << "; detected "

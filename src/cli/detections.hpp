@@ -20,7 +20,7 @@ std::filesystem::path datasetDetectionsFile(const calibration::Dataset& dataset)
 /// calibration::detectAll() reusing the entries of every existing file in `read_files` (a
 /// corrupt one is ignored with a warning), then writing this run's detections to `write_file`
 /// (a failure to write is a warning: the detections are only a cache). Notes on console.err say
-/// how many were reused.
+/// how many were reused (not when console.quiet).
 calibration::DetectionRun detectWithCache(const calibration::Dataset& dataset,
                                           std::optional<calibration::ImageSize> expected,
                                           const std::string& expected_source,

@@ -222,7 +222,7 @@ calibration::Mount mountOf(const fs::path& src, const std::optional<std::string>
   if (requested) {
     const auto m = calibration::parseMount(*requested);
     if (!m) {
-      throw UsageError("import-visp",
+      throw UsageError("pickcell import-visp",
                        "--mount is '" + *requested + "', expected eye_to_hand or eye_in_hand");
     }
     return *m;
@@ -234,24 +234,20 @@ calibration::Mount mountOf(const fs::path& src, const std::optional<std::string>
   const bool in = name.find("eye-in-hand") != std::string::npos ||
                   name.find("eye_in_hand") != std::string::npos;
   if (to == in) {
-    throw UsageError("import-visp", "cannot tell the mount from the folder name '" + name +
-                                        "'; give --mount eye_to_hand or --mount eye_in_hand");
+    throw UsageError("pickcell import-visp",
+                     "cannot tell the mount from the folder name '" + name +
+                         "'; give --mount eye_to_hand or --mount eye_in_hand");
   }
   return to ? calibration::Mount::kEyeToHand : calibration::Mount::kEyeInHand;
 }
 
 }  // namespace
 
-int runImportVisp(const std::vector<std::string>& args, const Console& console) {
-  const ParsedArgs parsed = parseArgs("import-visp", args, {"mount"}, {"force", "no-copy"});
-  if (parsed.help) {
-    console.out << importVispUsage();
-    return kExitOk;
-  }
+int runImportVisp(const ParsedArgs& parsed, const Console& console) {
   if (parsed.positional.size() != 2) {
-    throw UsageError("import-visp", parsed.positional.size() < 2
-                                        ? "expected SRC_DIR and OUT_DIR"
-                                        : "unexpected argument '" + parsed.positional[2] + "'");
+    throw UsageError(parsed.command, parsed.positional.size() < 2
+                                         ? "expected SRC_DIR and OUT_DIR"
+                                         : "unexpected argument '" + parsed.positional[2] + "'");
   }
   const fs::path src = parsed.positional[0];
   const fs::path out = parsed.positional[1];

@@ -1,5 +1,4 @@
 // pickcell plan: which robot poses to record for an eye-to-hand calibration.
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -21,20 +20,7 @@ namespace {
 namespace fs = std::filesystem;
 using geometry::PoseConvention;
 
-const std::string kCommand = "plan";
-
-std::optional<double> parseNumber(std::string_view text) {
-  while (!text.empty() && text.front() == ' ') text.remove_prefix(1);
-  while (!text.empty() && text.back() == ' ') text.remove_suffix(1);
-  if (!text.empty() && text.front() == '+') text.remove_prefix(1);  // from_chars takes no '+'
-  double value = 0;
-  const auto result = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || result.ec != std::errc() || result.ptr != text.data() + text.size() ||
-      !std::isfinite(value)) {
-    return std::nullopt;
-  }
-  return value;
-}
+const std::string kCommand = "pickcell plan";
 
 // `count` comma-separated numbers, or a UsageError naming the option and what it expects.
 std::vector<double> numberList(const std::string& option, const std::string& text,
@@ -44,7 +30,7 @@ std::vector<double> numberList(const std::string& option, const std::string& tex
   while (true) {
     const std::size_t comma = text.find(',', start);
     const std::string field = text.substr(start, comma - start);
-    const auto value = parseNumber(field);
+    const auto value = io::parseNumber(field);
     if (!value) {
       throw UsageError(kCommand, "--" + option + " is '" + text + "': '" + field +
                                      "' is not a number; expected " + expected);
@@ -76,13 +62,7 @@ geometry::Transform poseOption(const ParsedArgs& parsed, const std::string& opti
 
 double numberOption(const ParsedArgs& parsed, const std::string& option, double fallback,
                     double min, double max, const std::string& expected) {
-  const auto text = parsed.value(option);
-  if (!text) return fallback;
-  const auto value = parseNumber(*text);
-  if (!value || *value < min || *value > max) {
-    throw UsageError(kCommand, "--" + option + " is '" + *text + "', expected " + expected);
-  }
-  return *value;
+  return parsed.number(option, min, max, expected).value_or(fallback);
 }
 
 // The conventions of 6 or 7 numbers: a robot program takes one pose per line.
@@ -99,16 +79,9 @@ PoseConvention formatOption(const ParsedArgs& parsed) {
       kCommand, "--format is '" + name + "', expected a 6- or 7-value pose convention: " + names);
 }
 
-double integerOption(const ParsedArgs& parsed, const std::string& option, double fallback,
-                     double min, double max) {
-  std::ostringstream expected;
-  expected << "an integer " << min << ".." << static_cast<unsigned long>(max);
-  const double value = numberOption(parsed, option, fallback, min, max, expected.str());
-  if (value != std::floor(value)) {
-    throw UsageError(kCommand, "--" + option + " is '" + *parsed.value(option) + "', expected " +
-                                   expected.str());
-  }
-  return value;
+long long integerOption(const ParsedArgs& parsed, const std::string& option, long long fallback,
+                        long long min, long long max) {
+  return parsed.integer(option, min, max).value_or(fallback);
 }
 
 calibration::PlanRequest planRequest(const ParsedArgs& parsed) {
@@ -179,16 +152,7 @@ std::string listText(const calibration::Plan& plan, PoseConvention c) {
 
 }  // namespace
 
-int runPlan(const std::vector<std::string>& args, const Console& console) {
-  const ParsedArgs parsed =
-      parseArgs(kCommand, args,
-                {"camera", "target", "base-T-camera", "flange-T-target", "reach", "count",
-                 "max-tilt-deg", "margin-px", "seed", "format", "out"},
-                {});
-  if (parsed.help) {
-    console.out << planUsage();
-    return kExitOk;
-  }
+int runPlan(const ParsedArgs& parsed, const Console& console) {
   if (!parsed.positional.empty()) {
     throw UsageError(kCommand, "unexpected argument '" + parsed.positional[0] + "'");
   }

@@ -1,38 +1,20 @@
-#include "cli/registers_command.hpp"
-
-#include "cli/cli.hpp"
+// `pickcell registers`: prints the Modbus register map and the result codes, for the PLC
+// programmer, as configured for a cell (encoding, word order, pose convention) or with defaults.
 #include "cell/register_map.hpp"
+#include "cli/cli.hpp"
+#include "cli/commands.hpp"
 #include "io/yaml_read.hpp"
 
 namespace pickcell::cli {
 
-std::string registersUsage() {
-  return R"(usage: pickcell registers [--format csv|md] [--config FILE]
-
-Prints the Modbus register map between the PLC and pickcelld (name, address, count, type, access,
-unit, description) followed by the result codes, the command codes and the calibration
-verdicts. Addresses are 0-based holding registers (4xxxx notation: add 40001).
-
-options:
-  --format F     csv (default) or md (a Markdown table)
-  --config FILE  a pickcelld configuration: print the map with its modbus.value_encoding,
-                 float_word_order and pose_convention (default: float32, ABCD, xyz_mm_rpy_deg)
-)";
-}
-
-int runRegisters(const std::vector<std::string>& args, const Console& console) {
-  const ParsedArgs parsed = parseArgs("registers", args, {"format", "config"}, {});
-  if (parsed.help) {
-    console.out << registersUsage();
-    return kExitOk;
-  }
+int runRegisters(const ParsedArgs& parsed, const Console& console) {
   if (!parsed.positional.empty()) {
-    throw UsageError("registers", "unexpected argument '" + parsed.positional[0] + "'");
+    throw UsageError(parsed.command, "unexpected argument '" + parsed.positional[0] + "'");
   }
   const std::string format_name = parsed.value("format").value_or("csv");
   const auto format = cell::parseRegisterFormat(format_name);
   if (!format) {
-    throw UsageError("registers", "--format is '" + format_name + "', expected csv or md");
+    throw UsageError(parsed.command, "--format is '" + format_name + "', expected csv or md");
   }
   cell::RegisterMapOptions options;
   if (const auto config_file = parsed.value("config")) {

@@ -1,35 +1,75 @@
+#include <array>
 #include <exception>
 
 #include "cli/cli.hpp"
 #include "cli/commands.hpp"
-#include "cli/registers_command.hpp"
+#include "cli/status_command.hpp"
 #include "io/errors.hpp"
 
 namespace pickcell::cli {
+namespace {
 
-int run(const std::vector<std::string>& args, const Console& console) {
-  if (args.empty()) {
-    console.err << "pickcell: error: no command given\n\n" << mainUsage();
-    return kExitBadInput;
+struct Command {
+  std::string_view name;
+  const io::CommandSpec& (*spec)();
+  int (*run)(const io::ParsedArgs&, const Console&);
+};
+
+constexpr std::array<Command, 7> kCommands = {{
+    {"calibrate", calibrateSpec, runCalibrate},
+    {"verify", verifySpec, runVerify},
+    {"detect", detectSpec, runDetect},
+    {"import-visp", importVispSpec, runImportVisp},
+    {"plan", planSpec, runPlan},
+    {"registers", registersSpec, runRegisters},
+    {"status", statusSpec, runStatus},
+}};
+
+const Command* findCommand(const std::string& name) {
+  for (const Command& c : kCommands) {
+    if (c.name == name) return &c;
   }
-  const std::string& command = args[0];
-  const std::vector<std::string> rest(args.begin() + 1, args.end());
-  try {
-    if (command == "-h" || command == "--help" || command == "help") {
-      console.out << mainUsage();
-      return kExitOk;
+  return nullptr;
+}
+
+// `pickcell [--help | --version]`, `pickcell help [COMMAND]` and the unknown words.
+int runTopLevel(const std::vector<std::string>& args, const Console& console,
+                std::string_view version) {
+  if (args.empty()) throw UsageError("pickcell", "no command given");
+  if (args[0] == "help") {
+    if (args.size() > 2) throw UsageError("pickcell", "help takes one COMMAND at most");
+    const Command* command = args.size() == 2 ? findCommand(args[1]) : nullptr;
+    if (args.size() == 2 && !command) {
+      throw UsageError("pickcell", "unknown command '" + args[1] + "'");
     }
-    if (command == "calibrate") return runCalibrate(rest, console);
-    if (command == "verify") return runVerify(rest, console);
-    if (command == "import-visp") return runImportVisp(rest, console);
-    if (command == "plan") return runPlan(rest, console);
-    if (command == "detect") return runDetect(rest, console);
-    if (command == "registers") return runRegisters(rest, console);
-    console.err << "pickcell: error: unknown command '" << command << "'\n\n" << mainUsage();
-    return kExitBadInput;
+    console.out << io::helpText(command ? command->spec() : mainSpec());
+    return kExitOk;
+  }
+  const ParsedArgs parsed = io::parseArgs(mainSpec(), args);
+  if (io::answerHelpOrVersion(mainSpec(), parsed, version, console.out)) return kExitOk;
+  throw UsageError("pickcell", parsed.positional.empty()
+                                   ? "no command given"
+                                   : "unknown command '" + parsed.positional[0] + "'");
+}
+
+int dispatch(const std::vector<std::string>& args, const Console& console,
+             std::string_view version) {
+  const Command* command = args.empty() ? nullptr : findCommand(args[0]);
+  if (!command) return runTopLevel(args, console, version);
+  const io::CommandSpec& spec = command->spec();
+  const ParsedArgs parsed =
+      io::parseArgs(spec, std::vector<std::string>(args.begin() + 1, args.end()));
+  if (io::answerHelpOrVersion(spec, parsed, version, console.out)) return kExitOk;
+  return command->run(parsed, console);
+}
+
+}  // namespace
+
+int run(const std::vector<std::string>& args, const Console& console, std::string_view version) {
+  try {
+    return dispatch(args, console, version);
   } catch (const UsageError& e) {
-    console.err << "pickcell: error: " << e.what() << "\n(see 'pickcell " << e.command()
-                << " --help')\n";
+    console.err << io::usageErrorText(e);
     return kExitBadInput;
   } catch (const InputError& e) {
     console.err << "pickcell: error: " << e.what() << "\n";

@@ -1,10 +1,17 @@
 #include "service/cell_service.hpp"
 
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
+#include <exception>
 #include <thread>
 
+#include "calibration/handeye.hpp"
 #include "cell/pick_chain.hpp"
 #include "geometry/pose_convention.hpp"
 
@@ -27,7 +34,79 @@ std::string poseText(const geometry::Transform& pose, geometry::PoseConvention c
   return text;
 }
 
+bool isCommand(const cell::CycleOutcome& outcome, cell::Command command) {
+  return outcome.result.command == static_cast<std::uint16_t>(command);
+}
+
+// What a reload does to the calibration in service, for its log line.
+std::string calibrationChange(const std::optional<cell::CellCalibration>& before,
+                              const std::optional<cell::CellCalibration>& after) {
+  if (!after) return "no calibration";
+  if (!before) return "calibration " + after->file;
+  const double mm = geometry::translationDistance(before->base_T_camera, after->base_T_camera);
+  const double deg = geometry::rotationAngleDeg(before->base_T_camera, after->base_T_camera);
+  // Round-off of a file written and read back (an accept) is no change.
+  const auto near = [](double x, double y) {
+    return std::abs(x - y) <= 1e-9 * std::abs(x) + 1e-12;
+  };
+  const auto& a = before->camera;
+  const auto& b = after->camera;
+  bool same_lens = near(a.fx, b.fx) && near(a.fy, b.fy) && near(a.cx, b.cx) && near(a.cy, b.cy);
+  for (std::size_t k = 0; k < a.distortion.size(); ++k) {
+    same_lens = same_lens && near(a.distortion[k], b.distortion[k]);
+  }
+  if (mm < 1e-6 && deg < 1e-6 && same_lens && before->file == after->file) {
+    return "calibration " + after->file + " unchanged";
+  }
+  return "calibration " + after->file + " replaced (base_T_camera moved " + fixed(mm, 3) + " mm " +
+         fixed(deg, 4) + " deg" + (same_lens ? "" : ", other intrinsics") + ")";
+}
+
+StatusServerSettings statusServerSettings(const DaemonConfig& config) {
+  StatusServerSettings settings;
+  settings.bind = config.http.bind;
+  settings.port = config.http.port;
+  settings.allowed_clients = config.http.allowed_clients;
+  settings.state_directory = config.state_directory;
+  return settings;
+}
+
 }  // namespace
+
+void FileWatch::watch(const std::filesystem::path& path) {
+  path_ = path;
+  watched_ = path.empty() ? Stamp{} : stampOf(path);
+  reported_ = watched_;
+}
+
+FileWatch::Stamp FileWatch::stampOf(const std::filesystem::path& path) {
+  struct stat st {};
+  Stamp stamp;
+  if (::stat(path.c_str(), &st) != 0) {
+    stamp.error = errno != 0 ? errno : ENOENT;
+    return stamp;
+  }
+  stamp.device = st.st_dev;
+  stamp.inode = st.st_ino;
+  stamp.size = st.st_size;
+  stamp.mtime_ns = static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+  return stamp;
+}
+
+std::optional<std::string> FileWatch::check() {
+  if (path_.empty()) return std::nullopt;
+  const Stamp now = stampOf(path_);
+  if (now == reported_) return std::nullopt;
+  reported_ = now;
+  if (now.error != 0) return "is gone (" + std::string(std::strerror(now.error)) + ")";
+  if (watched_.error != 0) return "is back";
+  const std::string sizes =
+      std::to_string(watched_.size) + " -> " + std::to_string(now.size) + " bytes";
+  if (now.device != watched_.device || now.inode != watched_.inode) {
+    return "was replaced (another file, " + sizes + ")";
+  }
+  return "was rewritten (" + sizes + ", new modification time)";
+}
 
 cell::Frame::Status toFrameStatus(camera::GrabStatus status) {
   switch (status) {
@@ -106,6 +185,8 @@ std::string describeOutcome(const cell::CycleOutcome& outcome,
 
 CellService::CellService(const DaemonConfig& config, Logger& log, Notifier& notifier)
     : config_(config), log_(log), notifier_(notifier) {
+  // Before any thread: Ceres (PnP in the cycle, the commissioning solve) must not log to stderr.
+  calibration::quietSolverLog();
   log_.info("opening camera (driver " + std::string(camera::driverName(config.camera.driver)) +
             ")");
   camera_ = camera::makeCamera(config.camera);
@@ -129,8 +210,13 @@ CellService::CellService(const DaemonConfig& config, Logger& log, Notifier& noti
   drivers::ModbusServerConfig server_config = modbusServerConfig(config);
   server_config.log = [this](const std::string& line) { log_.info("modbus: " + line); };
   server_ = std::make_unique<drivers::ModbusServer>(server_config, *bank_);
+  status_feed_ =
+      std::make_unique<StatusFeed>(*bank_, [this] { return server_->stats().clients_now; });
+  status_feed_->setCalibration(config_.calibration, "");  // the file records no verdict
   controller_ =
       std::make_unique<cell::CellController>(*bank_, *commissioning_, controllerHooks());
+  http_ = openStatusServer(statusServerSettings(config_), *status_feed_, log_);
+  calibration_watch_.watch(activeCalibrationFile());
 }
 
 cell::ControllerHooks CellService::controllerHooks() {
@@ -138,10 +224,12 @@ cell::ControllerHooks CellService::controllerHooks() {
   hooks.watchdog = [this] { notifier_.watchdog(); };
   hooks.status = [this](cell::CellState state, const std::string& text) {
     notifier_.status(text);
+    status_feed_->onStatus(state, text);
     log_.log(state == cell::CellState::kFault ? LogLevel::kWarning : LogLevel::kNotice,
              "status: " + text);
   };
   hooks.cycle_done = [this](const cell::CycleOutcome& outcome) { onCycleDone(outcome); };
+  hooks.between_cycles = [this] { betweenCycles(); };
   if (const auto timeout = notifier_.watchdogTimeout()) {
     // Ping at a quarter of the timeout: one late cycle-loop pass must not trip it.
     hooks.watchdog_interval =
@@ -180,6 +268,11 @@ CellService::~CellService() {
 void CellService::start() {
   server_->start();
   controller_->start();
+  if (http_) {
+    http_->start();
+    log_.notice("status page on http://" + config_.http.bind + ":" + std::to_string(http_->port()) +
+                "/");
+  }
   log_.notice("serving Modbus/TCP on " + config_.modbus.bind + ":" + std::to_string(port()) + " (" +
               std::string(cell::valueEncodingName(config_.modbus.value_encoding)) + ", " +
               std::string(cell::wordOrderName(config_.modbus.float_word_order)) + ", " +
@@ -189,6 +282,7 @@ void CellService::start() {
 void CellService::stop() {
   if (stopped_) return;
   stopped_ = true;
+  if (http_) http_->stop();  // no page reads while the cell shuts down
   // The cycle first, so its last result is published while the PLC can still read it, then
   // keep answering reads until a client has read it (or the grace period ends): a PLC polling
   // every few milliseconds must not lose the answer of the request it is waiting for.
@@ -228,6 +322,119 @@ void CellService::onCycleDone(const cell::CycleOutcome& outcome) {
   log_.log(ok ? LogLevel::kInfo : LogLevel::kWarning,
            describeOutcome(outcome, config_.modbus.pose_convention));
   logSimulatedTruth(outcome, ok);
+  status_feed_->onCycleDone(outcome, cycle_->config().calibration,
+                            commissioning_->registers().verdict);
+  // accept and rollback write the active calibration file themselves (storage_error: perhaps
+  // part of it): that is no change from outside, and the file in service may be another one.
+  const auto code = outcome.result.code;
+  if ((isCommand(outcome, cell::Command::kAccept) ||
+       isCommand(outcome, cell::Command::kRollback)) &&
+      (code == cell::ResultCode::kSuccess || code == cell::ResultCode::kStorageError)) {
+    calibration_watch_.watch(activeCalibrationFile());
+  }
+}
+
+std::filesystem::path CellService::activeCalibrationFile() const {
+  const auto& calibration = cycle_->config().calibration;
+  return calibration ? std::filesystem::path(calibration->file) : std::filesystem::path();
+}
+
+void CellService::reload(DaemonConfig fresh) {
+  for (const std::string& key : restartOnlyChanges(config_, fresh)) {
+    log_.warning("SIGHUP: " + key + " changed: needs a restart, the running value stays");
+  }
+  const std::lock_guard lock(reload_mutex_);
+  if (pending_reload_) log_.notice("SIGHUP: replaces the reload still waiting for a cycle to end");
+  pending_reload_ = std::move(fresh);
+}
+
+void CellService::betweenCycles() {
+  std::optional<DaemonConfig> fresh;
+  {
+    const std::lock_guard lock(reload_mutex_);
+    fresh.swap(pending_reload_);
+  }
+  if (fresh) applyReload(std::move(*fresh));
+  const auto now = std::chrono::steady_clock::now();
+  if (now < next_calibration_check_) return;
+  next_calibration_check_ = now + kCalibrationCheckInterval;
+  if (const auto change = calibration_watch_.check()) {
+    log_.warning("calibration file " + calibration_watch_.path().string() + " " + *change +
+                 " on disk; not applied: the running calibration stays in service until SIGHUP "
+                 "or a commissioning accept");
+  }
+}
+
+// On the cycle thread, between two cycles: the pick cycle's configuration is replaced as a whole
+// or not at all, so a cycle never sees half of a reload.
+void CellService::applyReload(DaemonConfig fresh) {
+  if (commissioning_->solving()) {
+    log_.warning(
+        "SIGHUP: refused, nothing changed: a commissioning solve is running (its accept "
+        "must not meet another calibration); send SIGHUP again once solve_state reads "
+        "done");
+    return;
+  }
+  keepCalibrationPresence(fresh);
+  const std::optional<cell::CellCalibration> before = cycle_->config().calibration;
+  cell::PickCycleConfig next = pickCycleConfig(fresh);
+  next.grab_timeout = cycle_->config().grab_timeout;  // needs a restart
+  next.source = fresh.file.string();
+  try {
+    cycle_->reconfigure(std::move(next));
+  } catch (const std::exception& e) {  // InputError, or anything else: the cycle thread goes on
+    log_.error(std::string("SIGHUP: refused, the running configuration stays: ") + e.what());
+    return;
+  }
+  commissioning_->setCalibrationSource(fresh.calibration_source);
+  log_.setLevel(fresh.log_level);
+  takeLiveKeys(fresh);
+  status_feed_->reloadCalibration(cycle_->config().calibration);
+  calibration_watch_.watch(activeCalibrationFile());
+  log_.notice(
+      "SIGHUP: applied between cycles: " + calibrationChange(before, cycle_->config().calibration) +
+      "; " + std::to_string(config_.jobs.size()) + " job(s), workspace, " +
+      "cycle.max_reprojection_rms_px " + fixed(config_.cycle.max_reprojection_rms_px, 3) +
+      ", log.level " + std::string(logLevelName(config_.log_level)));
+  for (const std::uint16_t job : config_.stale_grasps) {
+    log_.warning("grasps.yaml names job " + std::to_string(job) +
+                 ", which is not configured; its grasp is ignored");
+  }
+}
+
+// A reload replaces a calibration; it neither removes the one in service (picks would stop) nor
+// adds one to a cell in fault calibration_missing (the state registers could not follow: accept
+// does that, or a restart).
+void CellService::keepCalibrationPresence(DaemonConfig& fresh) {
+  const auto& running = cycle_->config().calibration;
+  if (running && !fresh.calibration) {
+    log_.warning(
+        "SIGHUP: calibration: the configuration on disk names none; needs a restart, "
+        "the running one (" +
+        running->file + ") stays");
+    fresh.calibration = running;
+    fresh.calibration_file = running->file;
+    fresh.calibration_source = commissioning_->registers().source;
+  } else if (!running && fresh.calibration) {
+    log_.warning("SIGHUP: calibration " + fresh.calibration->file +
+                 ": needs a restart (or a commissioning accept): the cell runs without one");
+    fresh.calibration.reset();
+    fresh.calibration_file.reset();
+    fresh.calibration_source = cell::CalibrationSource::kNone;
+  }
+}
+
+// The keys a reload changes (README, "Reloading: SIGHUP"); the others stay as started.
+void CellService::takeLiveKeys(const DaemonConfig& fresh) {
+  config_.calibration_file = fresh.calibration_file;
+  config_.calibration = fresh.calibration;
+  config_.calibration_source = fresh.calibration_source;
+  config_.jobs = fresh.jobs;
+  config_.taught_jobs = fresh.taught_jobs;
+  config_.stale_grasps = fresh.stale_grasps;
+  config_.workspace = fresh.workspace;
+  config_.cycle.max_reprojection_rms_px = fresh.cycle.max_reprojection_rms_px;
+  config_.log_level = fresh.log_level;
 }
 
 // On the simulated cell, say what the scene really was, so a log reader can compare.

@@ -9,7 +9,11 @@
 
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
 #include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
 
 #include "service/daemon_config.hpp"
 #include "service/logging.hpp"
@@ -21,6 +25,7 @@
 #include "cell/pick_cycle.hpp"
 #include "cell/register_bank.hpp"
 #include "modbus/modbus_server.hpp"
+#include "service/status_feed.hpp"
 
 namespace pickcell::service {
 
@@ -52,9 +57,38 @@ class CameraFrameSource : public cell::FrameSource {
 
 cell::Frame::Status toFrameStatus(camera::GrabStatus status);
 
+/// Notices that a file changed on disk: another inode (replaced by a rename), another size or
+/// modification time, or gone; one stat() per check. Used from one thread only.
+class FileWatch {
+ public:
+  /// Watches `path` from its state now (an empty path watches nothing).
+  void watch(const std::filesystem::path& path);
+  const std::filesystem::path& path() const { return path_; }
+  /// What changed since watch(), e.g. "was replaced (another file, 1234 -> 1240 bytes)", or
+  /// nullopt. Each new state of the file is reported once.
+  std::optional<std::string> check();
+
+ private:
+  struct Stamp {
+    int error = 0;  ///< errno of stat(), 0 when the file was there
+    std::uint64_t device = 0;
+    std::uint64_t inode = 0;
+    std::int64_t size = 0;
+    std::int64_t mtime_ns = 0;
+    bool operator==(const Stamp&) const = default;
+  };
+  static Stamp stampOf(const std::filesystem::path& path);
+
+  std::filesystem::path path_;
+  Stamp watched_;   // when watch() was called
+  Stamp reported_;  // the last state reported (or watched_)
+};
+
 class CellService {
  public:
   static constexpr std::chrono::milliseconds kStopGrace{2000};
+  /// How often the file of the calibration in service is checked for a change on disk.
+  static constexpr std::chrono::milliseconds kCalibrationCheckInterval{1000};
 
   /// Opens the camera and binds the Modbus port. Throws pickcell::InputError (configuration:
   /// values, files, calibration vs camera), camera::CameraError (device not available) or
@@ -71,20 +105,39 @@ class CellService {
   /// then closes every connection. Idempotent.
   void stop();
 
+  /// SIGHUP, from the main thread: `fresh` is the configuration on disk, loaded and validated.
+  /// Logs each key that needs a restart (restartOnlyChanges; its running value stays) and hands
+  /// the rest to the cycle thread, which applies it at once between two cycles, or refuses all
+  /// of it while a commissioning solve runs, and logs which. Returns at once; a reload still
+  /// waiting for the running cycle to end is replaced.
+  void reload(DaemonConfig fresh);
+
   std::uint16_t port() const { return server_->port(); }
   /// One line for the log (SIGUSR1): state, fault code, heartbeat, last response, Modbus
   /// clients and request counts.
   std::string statusLine() const;
   cell::RegisterBank& bank() { return *bank_; }
   cell::Commissioning& commissioning() { return *commissioning_; }
+  /// What the status page shows (README "Status page and metrics").
+  StatusFeed& statusFeed() { return *status_feed_; }
+  /// The status server's port; 0 when http.port is 0 or the port could not be had.
+  std::uint16_t httpPort() const { return http_ ? http_->port() : 0; }
 
  private:
   void onCycleDone(const cell::CycleOutcome& outcome);
+  // The cycle thread's work between two cycles: a pending reload, the calibration file check.
+  void betweenCycles();
+  void applyReload(DaemonConfig fresh);
+  void keepCalibrationPresence(DaemonConfig& fresh);
+  void takeLiveKeys(const DaemonConfig& fresh);
+  std::filesystem::path activeCalibrationFile() const;
   void logSimulatedTruth(const cell::CycleOutcome& outcome, bool ok);
   void logStartState();
   cell::ControllerHooks controllerHooks();
 
-  const DaemonConfig& config_;
+  // The configuration in service: its live keys change with a reload, on the cycle thread only;
+  // the others (restartOnlyChanges) never change, so any thread may read them.
+  DaemonConfig config_;
   Logger& log_;
   Notifier& notifier_;
   std::unique_ptr<camera::Camera> camera_;
@@ -96,6 +149,12 @@ class CellService {
   std::unique_ptr<cell::Commissioning> commissioning_;  // the controller's request handler
   std::unique_ptr<cell::CellController> controller_;
   bool stopped_ = false;
+  std::mutex reload_mutex_;
+  std::optional<DaemonConfig> pending_reload_;  // under reload_mutex_
+  FileWatch calibration_watch_;                 // the cycle thread's
+  std::chrono::steady_clock::time_point next_calibration_check_{};
+  std::unique_ptr<StatusFeed> status_feed_;   // fed by the hooks, read by the status server
+  std::unique_ptr<HttpStatusServer> http_;    // last: stopped and destroyed first
 };
 
 /// One log line for a finished request: ids, code, setpoint, times.

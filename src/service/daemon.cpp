@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "camera/camera.hpp"
+#include "io/command_line.hpp"
 #include "io/errors.hpp"
 #include "modbus/modbus_server.hpp"
 #include "service/cell_service.hpp"
@@ -21,25 +22,31 @@
 namespace pickcell::service {
 namespace {
 
-constexpr const char* kUsage =
-    R"(usage: pickcelld --config FILE [--check]
-
-The pick-cycle service of a vision-guided picking cell: grabs an image when the PLC requests it,
-locates the work target and answers the flange setpoint over Modbus/TCP.
-
-options:
-  --config FILE   the configuration (YAML); see README.md, "Configuration"
-  --check         validate the configuration (and the files it names), print a summary, exit
-  --version       print the version and exit
-  -h, --help      this text
-
-Exit codes: 0 stopped by SIGTERM/SIGINT/SIGQUIT, 1 runtime failure (camera or port not
-available), 2 usage or configuration error (the message names the file, line and key).
-Signals: SIGTERM, SIGINT and SIGQUIT finish the running cycle, keep answering reads until its
-result was read (at most 2 s) and stop. SIGHUP checks the configuration on disk (and the files
-it names) and logs whether a restart would load it; the running one stays in service.
-SIGUSR1 logs a status line; SIGUSR2 is logged and ignored.
-)";
+// The command line and --help (io/command_line.hpp lays it out, as for every program).
+const io::CommandSpec& commandSpec() {
+  static const io::CommandSpec spec{
+      "pickcelld",
+      {"--config FILE [--check]"},
+      "The pick-cycle service of a vision-guided picking cell: grabs an image when the\n"
+      "PLC requests it, locates the work target and answers the flange setpoint over\n"
+      "Modbus/TCP.\n",
+      {},
+      {{"config", "FILE", "the configuration (YAML); see README.md, \"Configuration\""},
+       {"check", "",
+        "validate the configuration (and the files it names), print a summary, exit"}},
+      "Signals: SIGTERM, SIGINT and SIGQUIT finish the running cycle, keep answering\n"
+      "reads until its result was read (at most 2 s) and stop. SIGHUP re-reads the\n"
+      "configuration and the calibration: a file that does not load is refused and the\n"
+      "running one stays; one that loads is applied between two cycles (calibration,\n"
+      "jobs, workspace, cycle.max_reprojection_rms_px, log.level; refused while a\n"
+      "commissioning solve runs), and keys that need a restart (camera, modbus,\n"
+      "commissioning, state_directory, cycle.grab_timeout_ms) are logged and keep\n"
+      "their running value. SIGUSR1 logs a status line; SIGUSR2 is logged and ignored.\n",
+      {{"0", "stopped by SIGTERM, SIGINT or SIGQUIT"},
+       {"1", "runtime failure (camera or port not available)"},
+       {"2", "usage or configuration error (the message names the file, line and key)"}}};
+  return spec;
+}
 
 struct Args {
   std::string config;
@@ -50,40 +57,22 @@ struct Args {
 // or a usage error already reported).
 std::optional<Args> parseArgs(const std::vector<std::string>& argv, const std::string& version,
                               int* exit_code) {
-  Args args;
-  for (std::size_t i = 0; i < argv.size(); ++i) {
-    const std::string& a = argv[i];
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
+  try {
+    const io::ParsedArgs parsed = io::parseArgs(commandSpec(), argv);
+    if (io::answerHelpOrVersion(commandSpec(), parsed, version, std::cout)) {
       *exit_code = kDaemonExitOk;
       return std::nullopt;
     }
-    if (a == "--version") {
-      std::cout << "pickcelld " << version << "\n";
-      *exit_code = kDaemonExitOk;
-      return std::nullopt;
+    if (!parsed.positional.empty()) {
+      throw io::UsageError(parsed.command, "unexpected argument '" + parsed.positional[0] + "'");
     }
-    if (a == "--check") {
-      args.check = true;
-    } else if (a == "--config" && i + 1 < argv.size()) {
-      args.config = argv[++i];
-    } else if (a.rfind("--config=", 0) == 0) {
-      args.config = a.substr(9);
-    } else {
-      std::cerr << priorityPrefix(LogLevel::kError) << "pickcelld: unknown or incomplete option '"
-                << a << "'\n"
-                << kUsage;
-      *exit_code = kDaemonExitConfig;
-      return std::nullopt;
-    }
-  }
-  if (args.config.empty()) {
-    std::cerr << priorityPrefix(LogLevel::kError) << "pickcelld: --config FILE is required\n"
-              << kUsage;
+    if (!parsed.value("config")) throw io::UsageError(parsed.command, "--config FILE is required");
+    return Args{*parsed.value("config"), parsed.flag("check")};
+  } catch (const io::UsageError& e) {
+    std::cerr << priorityPrefix(LogLevel::kError) << io::usageErrorText(e);
     *exit_code = kDaemonExitConfig;
     return std::nullopt;
   }
-  return args;
 }
 
 // Every signal whose default action would end the daemon silently is taken by sigwait().
@@ -123,14 +112,16 @@ bool isStopSignal(int signal_number) {
   return signal_number == SIGTERM || signal_number == SIGINT || signal_number == SIGQUIT;
 }
 
-// SIGHUP: is the configuration on disk loadable (what a restart would do)? SIGUSR1: status.
-void onOtherSignal(int signal_number, const DaemonConfig& running, const CellService& service,
+// SIGHUP: the configuration on disk, read and checked here, is applied by the service between
+// two cycles. SIGUSR1: status.
+void onOtherSignal(int signal_number, const DaemonConfig& running, CellService& service,
                    Logger& log) {
   if (signal_number == SIGHUP) {
     try {
-      const DaemonConfig on_disk = loadDaemonConfig(running.file.string());
+      DaemonConfig on_disk = loadDaemonConfig(running.file.string());
       log.notice("SIGHUP: configuration " + on_disk.file.string() +
-                 " loads; restart the unit to apply changes (the running one stays in service)");
+                 " loads; applying it between cycles");
+      service.reload(std::move(on_disk));
     } catch (const InputError& e) {
       log.error(std::string("SIGHUP: configuration on disk refused, the running one stays: ") +
                 e.what());
@@ -143,9 +134,10 @@ void onOtherSignal(int signal_number, const DaemonConfig& running, const CellSer
 }
 
 // Runs the service until SIGTERM/SIGINT/SIGQUIT. Throws what the service's start throws.
-int serve(const DaemonConfig& config, const sigset_t& stop_signals, Logger& log,
-          Notifier& notifier) {
+int serve(const DaemonConfig& config, const std::string& version, const sigset_t& stop_signals,
+          Logger& log, Notifier& notifier) {
   CellService service(config, log, notifier);
+  service.statusFeed().setVersion(version);
   service.start();
   // Camera open and port listening: now clients can connect and the unit may count as up.
   notifier.ready();
@@ -186,7 +178,7 @@ int runDaemon(const std::vector<std::string>& argv, const std::string& version) 
     return kDaemonExitOk;
   }
   try {
-    return serve(config, stop_signals, log, notifier);
+    return serve(config, version, stop_signals, log, notifier);
   } catch (const drivers::ModbusServerError& e) {
     // Usually the port is still held (another instance): a restart later may succeed.
     return fail(log, notifier, std::string("Modbus server: ") + e.what(), kDaemonExitFailure);

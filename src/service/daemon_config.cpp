@@ -50,6 +50,40 @@ bool validIpv4(const std::string& text) {
   return ::inet_pton(AF_INET, text.c_str(), &addr) == 1;
 }
 
+// `allowed_clients`: a list of "a.b.c.d" or "a.b.c.d/n" (modbus/client_rule.hpp's form).
+std::vector<std::string> clientRules(const MapReader& map) {
+  std::vector<std::string> rules;
+  if (!map.has("allowed_clients")) return rules;
+  const YAML::Node list = map.get("allowed_clients");
+  if (!list.IsSequence()) {
+    map.fail("allowed_clients", "expected a list of IPv4 addresses or a.b.c.d/n networks");
+  }
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string key = map.path("allowed_clients") + "[" + std::to_string(i) + "]";
+    const std::string text = io::yaml_read::toText(list[i], map.file(), key);
+    std::string why;
+    if (!drivers::parseClientRule(text, &why)) {
+      throw InputError(map.file(), io::yaml_read::lineOf(list[i]), key,
+                       "is '" + text + "': " + why +
+                           "; expected an IPv4 address or a.b.c.d/n (n 0..32)");
+    }
+    rules.push_back(text);
+  }
+  return rules;
+}
+
+HttpSettings parseHttp(const MapReader& map) {
+  map.allowOnly({"bind", "port", "allowed_clients"});
+  HttpSettings h;
+  h.bind = map.optionalText("bind").value_or(h.bind);
+  if (!validIpv4(h.bind)) {
+    map.fail("bind", "is '" + h.bind + "', expected an IPv4 address (e.g. 0.0.0.0 or 127.0.0.1)");
+  }
+  h.port = static_cast<std::uint16_t>(intIn(map, "port", h.port, 0, 65535));
+  h.allowed_clients = clientRules(map);
+  return h;
+}
+
 ModbusSettings parseModbus(const MapReader& map) {
   map.allowOnly({"bind", "port", "allowed_clients", "max_clients", "idle_timeout_ms",
                  "frame_timeout_ms", "evict_idle_after_ms", "float_word_order", "value_encoding", "pose_convention", "heartbeat_period_ms"});
@@ -59,23 +93,7 @@ ModbusSettings parseModbus(const MapReader& map) {
     map.fail("bind", "is '" + m.bind + "', expected an IPv4 address (e.g. 0.0.0.0 or 127.0.0.1)");
   }
   m.port = static_cast<std::uint16_t>(intIn(map, "port", m.port, 0, 65535));
-  if (map.has("allowed_clients")) {
-    const YAML::Node list = map.get("allowed_clients");
-    if (!list.IsSequence()) {
-      map.fail("allowed_clients", "expected a list of IPv4 addresses or a.b.c.d/n networks");
-    }
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      const std::string key = map.path("allowed_clients") + "[" + std::to_string(i) + "]";
-      const std::string text = io::yaml_read::toText(list[i], map.file(), key);
-      std::string why;
-      if (!drivers::parseClientRule(text, &why)) {
-        throw InputError(map.file(), io::yaml_read::lineOf(list[i]), key,
-                         "is '" + text + "': " + why +
-                             "; expected an IPv4 address or a.b.c.d/n (n 0..32)");
-      }
-      m.allowed_clients.push_back(text);
-    }
-  }
+  m.allowed_clients = clientRules(map);
   m.max_clients = intIn(map, "max_clients", m.max_clients, 1, 64);
   m.idle_timeout_ms = intIn(map, "idle_timeout_ms", m.idle_timeout_ms, 0, 86400000);
   m.frame_timeout_ms = intIn(map, "frame_timeout_ms", m.frame_timeout_ms, 0, 60000);
@@ -168,7 +186,57 @@ cell::CellCalibration readCalibration(const MapReader& map, const fs::path& path
   return cell::cellCalibration(record, path.string());
 }
 
+// See restartOnlyChanges: the keys read once at start, as written.
+std::map<std::string, std::string> restartKeyText(const YAML::Node& root) {
+  std::map<std::string, std::string> text;
+  const auto keep = [&text](const std::string& key, const YAML::Node& node) {
+    if (node.IsDefined()) text[key] = YAML::Dump(node);
+  };
+  for (const char* section : {"camera", "modbus", "http", "commissioning"}) {
+    const YAML::Node node = root[section];
+    if (!node.IsDefined()) continue;  // (Type() throws on an undefined node)
+    if (!node.IsMap()) {
+      keep(section, node);
+      continue;
+    }
+    for (const auto& item : node) {
+      keep(std::string(section) + "." + item.first.Scalar(), item.second);
+    }
+  }
+  keep("state_directory", root["state_directory"]);
+  const YAML::Node cycle = root["cycle"];
+  if (cycle.IsDefined() && cycle.IsMap()) keep("cycle.grab_timeout_ms", cycle["grab_timeout_ms"]);
+  return text;
+}
+
+// A key's value for a log line: a short scalar as it is, else nothing (the key is named alone).
+std::string shortValue(const std::map<std::string, std::string>& keys, const std::string& key) {
+  const auto it = keys.find(key);
+  if (it == keys.end()) return "default";
+  const bool short_scalar = it->second.size() <= 40 && it->second.find('\n') == std::string::npos;
+  return short_scalar ? it->second : std::string();
+}
+
 }  // namespace
+
+std::vector<std::string> restartOnlyChanges(const DaemonConfig& running,
+                                            const DaemonConfig& fresh) {
+  std::set<std::string> keys;
+  for (const auto& [key, text] : running.restart_keys) keys.insert(key);
+  for (const auto& [key, text] : fresh.restart_keys) keys.insert(key);
+  std::vector<std::string> changed;
+  for (const std::string& key : keys) {
+    const auto before = running.restart_keys.find(key);
+    const auto after = fresh.restart_keys.find(key);
+    const bool had = before != running.restart_keys.end();
+    const bool has = after != fresh.restart_keys.end();
+    if (had && has && before->second == after->second) continue;
+    const std::string from = shortValue(running.restart_keys, key);
+    const std::string to = shortValue(fresh.restart_keys, key);
+    changed.push_back(from.empty() || to.empty() ? key : key + " (" + from + " -> " + to + ")");
+  }
+  return changed;
+}
 
 std::pair<int, int> configuredImageSize(const camera::CameraConfig& camera) {
   if (camera.driver == camera::DriverKind::kSim) {
@@ -202,10 +270,11 @@ std::string_view logLevelName(LogLevel level) {
 DaemonConfig parseDaemonConfig(const YAML::Node& root, const std::string& file,
                                const fs::path& base_dir) {
   const MapReader map(root, file, "");
-  map.allowOnly({"camera", "calibration", "modbus", "jobs", "workspace", "cycle", "log",
+  map.allowOnly({"camera", "calibration", "modbus", "http", "jobs", "workspace", "cycle", "log",
                  "state_directory", "commissioning"});
   DaemonConfig config;
   config.file = file;
+  config.restart_keys = restartKeyText(root);
   if (!map.has("camera"))
     map.fail("camera", "is missing (the camera section: driver and its keys)");
   config.camera = camera::parseCameraConfig(map.get("camera"), file, "camera", base_dir);
@@ -225,6 +294,7 @@ DaemonConfig parseDaemonConfig(const YAML::Node& root, const std::string& file,
     config.state_directory = resolve(base_dir, map.text("state_directory"));
   }
   if (map.has("modbus")) config.modbus = parseModbus(map.map("modbus"));
+  if (map.has("http")) config.http = parseHttp(map.map("http"));
 
   if (!map.has("jobs")) map.fail("jobs", "is missing (a list of jobs: id, target, work_T_flange)");
   const YAML::Node jobs = map.get("jobs");

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <utility>
@@ -55,6 +56,13 @@ struct ModbusSettings {
   int heartbeat_period_ms = 100;  ///< 1..65535
 };
 
+/// `http:` - the read-only status web server (README "Status page and metrics").
+struct HttpSettings {
+  std::string bind = "127.0.0.1";  ///< IPv4 address to listen on; 0.0.0.0 = every interface
+  std::uint16_t port = 8080;       ///< 0 = no status server
+  std::vector<std::string> allowed_clients;  ///< "a.b.c.d" or "a.b.c.d/n"; empty = any client
+};
+
 /// `cycle:` - the pick cycle's limits.
 struct CycleSettings {
   int grab_timeout_ms = 2000;            ///< 1..60000
@@ -80,6 +88,7 @@ struct DaemonConfig {
   std::vector<std::uint16_t> taught_jobs;   ///< jobs whose grasp comes from the state directory
   std::vector<std::uint16_t> stale_grasps;  ///< taught grasps of jobs no longer configured
   ModbusSettings modbus;
+  HttpSettings http;
   std::vector<cell::Job> jobs;  ///< `jobs:` (required, at least one, unique ids)
   cell::Workspace workspace;    ///< `workspace:`
   CycleSettings cycle;
@@ -87,6 +96,9 @@ struct DaemonConfig {
   /// `camera.sim.base_T_camera` when the sim camera is given in the base frame: where the
   /// simulated camera really is (the scene's truth, for the simulated PLC and the tests).
   std::optional<geometry::Transform> sim_base_T_camera;
+  /// The YAML text of each key a running daemon keeps until a restart (restartOnlyChanges), by
+  /// key path ("modbus.port", "camera.sim", ...); keys not written in the file are not listed.
+  std::map<std::string, std::string> restart_keys;
 };
 
 /// Parses the configuration from a YAML document. Relative paths are resolved against `base_dir`.
@@ -116,5 +128,13 @@ std::vector<geometry::Transform> simulatedSetpoints(const DaemonConfig& config,
                                                     std::uint16_t job_id);
 
 std::string_view logLevelName(LogLevel level);
+
+/// The keys whose new value SIGHUP cannot apply to a running daemon, and that differ between
+/// `running` and `fresh`: every key under camera (the device is open), modbus (the socket is
+/// bound and the PLC reads the register format) and commissioning (the capture set is open),
+/// state_directory and cycle.grab_timeout_ms (the hang detection is sized by it). Each as
+/// "modbus.port (1502 -> 1503)", or the bare key path for a section or a long value. Compared as
+/// written (YAML text): a change inside a file such a key names is not seen.
+std::vector<std::string> restartOnlyChanges(const DaemonConfig& running, const DaemonConfig& fresh);
 
 }  // namespace pickcell::service

@@ -398,26 +398,28 @@ bool commission(Program& p) {
 
 int runSimCommissioning(const SimPlcOptions& options, std::ostream& out, std::ostream& err) {
   if (options.config.empty()) {
-    err << "pickcell-sim-plc: --commission needs --config (the daemon's configuration of the "
-           "simulated cell)\n";
+    err << "pickcell-sim-plc: error: --commission needs --config (the daemon's configuration of "
+           "the simulated cell)\n";
     return kSimPlcExitUsage;
   }
   std::optional<SimCell> cell;
+  SimPlcOptions resolved = options;
   try {
     cell = loadSimCell(options);
+    useConfiguredEndpoint(resolved, cell->config.modbus, cell->config.file.string());
   } catch (const InputError& e) {
-    err << "pickcell-sim-plc: " << e.what() << "\n";
+    err << "pickcell-sim-plc: error: " << e.what() << "\n";
     return kSimPlcExitUsage;
   }
   try {
-    const std::unique_ptr<PlcLink> link = connectToCell(options, out);
-    Program program{*link, options, *cell, out, {}};
+    const std::unique_ptr<PlcLink> link = connectToCell(resolved, out);
+    Program program{*link, resolved, *cell, out, {}};
     return commission(program) ? kSimPlcExitOk : kSimPlcExitFailed;
   } catch (const PlcLinkLost& e) {
-    err << "pickcell-sim-plc: " << e.what() << "\n";
+    err << "pickcell-sim-plc: error: " << e.what() << "\n";
     return kSimPlcExitLinkLost;
   } catch (const InputError& e) {  // a state file the daemon wrote cannot be read
-    err << "pickcell-sim-plc: " << e.what() << "\n";
+    err << "pickcell-sim-plc: error: " << e.what() << "\n";
     return kSimPlcExitFailed;
   }
 }

@@ -27,12 +27,15 @@ double msSince(Clock::time_point start) {
 // Like a real PLC, keeps trying to connect while the service starts up.
 std::unique_ptr<drivers::ModbusClient> connectWithRetry(const SimPlcOptions& options) {
   drivers::ModbusClientConfig config;
-  config.host = options.host;
-  config.port = static_cast<std::uint16_t>(options.port);
+  config.host = options.host.value_or(kSimPlcDefaultHost);
+  config.port = static_cast<std::uint16_t>(options.port.value_or(kSimPlcDefaultPort));
   auto client = std::make_unique<drivers::ModbusClient>(config);
   const auto deadline = Clock::now() + milliseconds(options.connect_timeout_ms);
   while (!client->connect()) {
-    if (Clock::now() >= deadline) throw PlcLinkLost(client->lastError());
+    if (Clock::now() >= deadline) {
+      throw PlcLinkLost("no connection to pickcelld within " +
+                        std::to_string(options.connect_timeout_ms) + " ms: " + client->lastError());
+    }
     std::this_thread::sleep_for(milliseconds(100));
   }
   return client;
@@ -57,9 +60,10 @@ void printStatus(const SimPlcOptions& options, const PlcLink& link, std::ostream
   const std::vector<std::uint16_t>& s = link.status();
   const ValueFormat& format = link.format();
   const auto state = static_cast<cell::CellState>(s[cell::reg::kState]);
-  out << "pickcelld at " << options.host << ":" << options.port << ": map version "
-      << s[cell::reg::kMapVersion] << ", state " << cell::cellStateName(state) << ", fault_code "
-      << s[cell::reg::kFaultCode] << ", " << cell::valueEncodingName(format.encoding) << " "
+  out << "pickcelld at " << options.host.value_or(kSimPlcDefaultHost) << ":"
+      << options.port.value_or(kSimPlcDefaultPort) << ": map version " << s[cell::reg::kMapVersion]
+      << ", state " << cell::cellStateName(state) << ", fault_code " << s[cell::reg::kFaultCode]
+      << ", " << cell::valueEncodingName(format.encoding) << " "
       << cell::wordOrderName(format.order) << " " << geometry::conventionName(format.convention)
       << ", heartbeat " << s[cell::reg::kHeartbeat] << "\n";
 }
@@ -113,6 +117,7 @@ bool runCycle(PlcLink& link, const SimPlcOptions& options, std::uint16_t job,
 std::vector<geometry::Transform> loadTruth(SimPlcOptions& options, std::ostream& out) {
   if (options.config.empty()) return {};
   const DaemonConfig config = loadDaemonConfig(options.config);
+  useConfiguredEndpoint(options, config.modbus, config.file.string());
   if (!options.job) options.job = config.jobs.front().id;
   std::vector<geometry::Transform> truth =
       simulatedSetpoints(config, static_cast<std::uint16_t>(*options.job));
@@ -219,6 +224,17 @@ PlcAnswer PlcLink::request(cell::Command command, std::uint16_t job,
   return answer;
 }
 
+void useConfiguredEndpoint(SimPlcOptions& options, const ModbusSettings& modbus,
+                           const std::string& file) {
+  if (!options.host) options.host = modbus.bind == "0.0.0.0" ? kSimPlcDefaultHost : modbus.bind;
+  if (options.port) return;
+  if (modbus.port == 0) {
+    throw InputError(file, 0, "modbus.port",
+                     "is 0 (any free port), which only the daemon's log names; give --port");
+  }
+  options.port = modbus.port;
+}
+
 std::unique_ptr<PlcLink> connectToCell(const SimPlcOptions& options, std::ostream& out) {
   std::unique_ptr<drivers::ModbusClient> client;
   try {
@@ -277,7 +293,7 @@ int runSimPlc(SimPlcOptions options, std::ostream& out, std::ostream& err) {
   try {
     truth = loadTruth(options, out);
   } catch (const InputError& e) {
-    err << "pickcell-sim-plc: " << e.what() << "\n";
+    err << "pickcell-sim-plc: error: " << e.what() << "\n";
     return kSimPlcExitUsage;
   }
   try {
@@ -287,7 +303,7 @@ int runSimPlc(SimPlcOptions options, std::ostream& out, std::ostream& err) {
     printSummary(*link, options.cycles, failures, out);
     return failures == 0 ? kSimPlcExitOk : kSimPlcExitFailed;
   } catch (const PlcLinkLost& e) {
-    err << "pickcell-sim-plc: " << e.what() << "\n";
+    err << "pickcell-sim-plc: error: " << e.what() << "\n";
     return kSimPlcExitLinkLost;
   }
 }

@@ -32,9 +32,15 @@ constexpr int kSimPlcExitFailed = 1;    ///< a step failed or missed the truth
 constexpr int kSimPlcExitUsage = 2;     ///< usage or configuration error
 constexpr int kSimPlcExitLinkLost = 3;  ///< cannot talk to the service
 
+/// Where pickcelld is reached when neither --host/--port nor a configuration say.
+constexpr const char* kSimPlcDefaultHost = "127.0.0.1";
+constexpr int kSimPlcDefaultPort = 1502;
+
 struct SimPlcOptions {
-  std::string host = "127.0.0.1";
-  int port = 1502;
+  /// pickcelld's address; unset: the configuration's modbus.bind / modbus.port with `config`
+  /// (useConfiguredEndpoint), else kSimPlcDefaultHost / kSimPlcDefaultPort.
+  std::optional<std::string> host;
+  std::optional<int> port;
   int cycles = 5;          ///< locate-and-pick requests
   std::optional<int> job;  ///< default: the first job of `config`, else 1
   std::string config;      ///< pickcelld configuration of a sim cell: the truth; "" none
@@ -115,6 +121,15 @@ class PlcLink {
   ValueFormat format_;
   std::optional<std::uint16_t> request_id_;  // the last one written; read from 214 at first use
 };
+
+struct ModbusSettings;
+
+/// Fills the host and port that were not given from the configuration `file`'s `modbus:` (bind
+/// 0.0.0.0, every interface, is reached on 127.0.0.1). Throws pickcell::InputError naming
+/// modbus.port when it is 0 (any free port: only the daemon's log tells which) and no port was
+/// given.
+void useConfiguredEndpoint(SimPlcOptions& options, const ModbusSettings& modbus,
+                           const std::string& file);
 
 /// Connects (retrying for connect_timeout_ms, as a PLC does while the service starts), waits
 /// until the cell has left booting (15 s at most) and prints the status line. Throws PlcLinkLost.

@@ -1,6 +1,7 @@
 // camera.yaml: the lens as known (intrinsics and Brown-Conrady distortion). It is read here, beside
 // the type it fills, so that cameras and calibration files share one reader.
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -35,8 +36,12 @@ CameraIntrinsics parseCamera(const YAML::Node& node, const std::string& file,
   camera.fy = map.number("fy");
   camera.cx = map.number("cx");
   camera.cy = map.number("cy");
+  // Beyond 1e7 px (a 1 m lens on 0.1 um pixels) a focal length is a typo such as 1e300, which
+  // would only fail later inside the solver, far from its line.
   for (const auto& [key, value] : {std::pair{"fx", camera.fx}, {"fy", camera.fy}}) {
-    if (value <= 0) map.fail(key, "is " + numberText(value) + ", expected a focal length > 0 (px)");
+    if (value <= 0 || value > 1e7) {
+      map.fail(key, "is " + numberText(value) + ", expected a focal length > 0 and <= 1e7 (px)");
+    }
   }
   if (camera.cx < 0 || camera.cx > camera.width) {
     map.fail("cx", "is " + numberText(camera.cx) +
@@ -50,6 +55,12 @@ CameraIntrinsics parseCamera(const YAML::Node& node, const std::string& file,
   }
   if (map.has("distortion")) {
     const std::vector<double> d = map.numbers("distortion", 5);
+    for (double k : d) {
+      if (std::abs(k) > 1000) {
+        map.fail("distortion", "holds " + numberText(k) +
+                                   ", expected coefficients k1, k2, p1, p2, k3 within +-1000");
+      }
+    }
     std::copy(d.begin(), d.end(), camera.distortion.begin());
   }
   camera.calibrated = map.flag("calibrated");

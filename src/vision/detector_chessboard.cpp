@@ -3,10 +3,13 @@
 // 1. OpenCV's quad-based cv::findChessboardCorners (its fast check on; both polarities) on the
 //    image downscaled to about 960 px (a few ms; the fast check rejects most images quickly); the
 //    corners are refined on the full image (cv::cornerSubPix).
-// 2. An X-junction count on the image downscaled to ~480 px (saddlePointCount): an image with too few
+// 2. An X-junction count on the image downscaled to ~480 px (saddlePointCount): an image with too
+// few
 //    chessboard-like junctions for the target is reported not found here.
 // 3. The quad detector on the full image, then cv::findChessboardCornersSB, the slow thorough
 //    search (upsampled for accuracy, then exhaustive), on the full image.
+// 4. Whatever found the board, every corner is refined on the full image and checked for a clean
+//    junction (detector_junctions.cpp): corners under glare or a cable are left out.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -148,8 +151,7 @@ bool looksLikeXJunction(const cv::Mat& smooth, int x, int y) {
   const double second = 2.0 / kSamples * std::hypot(c2, s2);
   const double centre_offset = std::abs(smooth.at<float>(y, x) - mean);
   return second >= kMinAmplitude && first <= 0.6 * second &&
-         0.5 * second * second >= kMinFundamentalShare * variance &&
-         centre_offset <= 0.35 * second;
+         0.5 * second * second >= kMinFundamentalShare * variance && centre_offset <= 0.35 * second;
 }
 
 }  // namespace
@@ -195,6 +197,14 @@ GridLabelling ordered(const std::vector<cv::Point2f>& corners, const cv::Mat& gr
   return canonicalGridOrder(points, target, options.ambiguity_margin_deg, &gray);
 }
 
+// The detection of a labelling, its corners checked (detector_junctions.cpp).
+Detection checkedDetection(const GridLabelling& labelling, const cv::Mat& gray,
+                           const TargetSpec& target) {
+  Detection d = detectionOf(labelling);
+  checkJunctions(gray, target, &d);
+  return d;
+}
+
 Detection notFound(const TargetSpec& target, const std::string& why) {
   Detection d;
   d.failure = "target not found: no " + std::to_string(target.cols) + " x " +
@@ -209,7 +219,7 @@ Detection detectChessboard(const cv::Mat& gray, const TargetSpec& target,
   std::vector<cv::Point2f> corners;
   if (!options.coarse_to_fine) {
     if (!sectorSearch(gray, target, &corners)) return notFound(target, "in the image");
-    return detectionOf(ordered(corners, gray, target, options));
+    return checkedDetection(ordered(corners, gray, target, options), gray, target);
   }
   int scale = 1;
   const cv::Mat quad_level = downscaled(gray, kQuadSearchMinSide, &scale);
@@ -217,7 +227,7 @@ Detection detectChessboard(const cv::Mat& gray, const TargetSpec& target,
     const GridLabelling labelling = ordered(corners, gray, target, options);
     // A labelling that is no image of the layout goes on to the thorough search.
     if (labelling.ok || labelling.failure.find("ambiguous") != std::string::npos) {
-      return detectionOf(labelling);
+      return checkedDetection(labelling, gray, target);
     }
   }
   const int junctions = saddlePointCount(gray);
@@ -229,7 +239,7 @@ Detection detectChessboard(const cv::Mat& gray, const TargetSpec& target,
   const bool found = (scale > 1 && quadSearch(gray, gray, 1, target, &corners)) ||
                      sectorSearch(gray, target, &corners);
   if (!found) return notFound(target, "in the image");
-  return detectionOf(ordered(corners, gray, target, options));
+  return checkedDetection(ordered(corners, gray, target, options), gray, target);
 }
 
 }  // namespace pickcell::vision::internal

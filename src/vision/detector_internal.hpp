@@ -77,6 +77,26 @@ Detection detectChessboard(const cv::Mat& gray, const TargetSpec& target,
 /// search's pre-check. Counted on the image halved while its shorter side stays >= 480 px
 /// (960 x 600 for 1920 x 1200), where squares need ~5 px.
 int saddlePointCount(const cv::Mat& gray);
+/// Two refinements of a clean chessboard corner (windows of a third and a sixth of the square)
+/// agree to within noise; one crossed by a highlight edge or a line does not. A corner is left out
+/// when they differ by more than the larger of these: a floor (pixels) and a multiple of the
+/// median over the board's corners.
+inline constexpr double kMinJunctionDisagreementLimitPx = 0.25;
+inline constexpr double kJunctionDisagreementPerMedian = 5.0;
+/// The same for a corner's asymmetry (detector_junctions.cpp: the window's odd part beyond a
+/// linear ramp, over its grey-level range).
+inline constexpr double kMinJunctionAsymmetryLimit = 0.05;
+struct JunctionCheck {
+  int dropped = 0;                  ///< corners left out
+  double limit_px = 0;              ///< the disagreement limit used
+  double asymmetry_limit = 0;       ///< the asymmetry limit used
+  double worst_kept_px = 0;         ///< the largest disagreement among the corners kept
+  double worst_kept_asymmetry = 0;  ///< the largest asymmetry among the corners kept
+};
+/// Refines every corner of a found chessboard `detection` (all points, objectPoints() order) and
+/// leaves out those that are no clean junction; more than a quarter left out refuses the view
+/// (found false, failure set). Other detections are left as they are.
+JunctionCheck checkJunctions(const cv::Mat& gray, const TargetSpec& target, Detection* detection);
 /// The fewest junctions saddlePointCount() may report for a board of `target` to be searched.
 int minSaddlePoints(const TargetSpec& target);
 

@@ -51,7 +51,10 @@ int gridCount(const MapReader& map, std::string_view key) {
 
 double positiveLength(const MapReader& map, std::string_view key) {
   const double v = map.number(key);
-  if (v <= 0) map.fail(key, "is " + yaml_read::numberText(v) + ", expected a length > 0 (mm)");
+  // No board is 10 m across: beyond, the number is a typo (1e300) the detector would not name.
+  if (v <= 0 || v > 1e4) {
+    map.fail(key, "is " + yaml_read::numberText(v) + ", expected a length > 0 and <= 10000 (mm)");
+  }
   return v;
 }
 
@@ -223,7 +226,7 @@ TargetSpec parseTarget(const YAML::Node& node, const std::string& file,
 
 TargetSpec loadTargetFile(const std::string& path) {
   const YAML::Node root =
-      yaml_read::loadFile(path, "the target description, see README 'Dataset format'");
+      yaml_read::loadFile(path, "the target description, see README \"The dataset\"");
   return parseTarget(root, path, "");
 }
 

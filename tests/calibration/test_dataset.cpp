@@ -443,7 +443,8 @@ TEST(Dataset, RejectsBadFiles) {
   expectInputError([&] { loadDataset(dir.path()); }, "dataset.yaml", 1, "pose_format",
                    "expected one of xyz_mm_rpy_deg, xyz_m_rotvec_rad");
   dir.write("dataset.yaml", "mount: eye_to_hand\nrobot_sigma_mm: -1\n");
-  expectInputError([&] { loadDataset(dir.path()); }, "dataset.yaml", 2, "robot_sigma_mm", ">= 0");
+  expectInputError([&] { loadDataset(dir.path()); }, "dataset.yaml", 2, "robot_sigma_mm",
+                   "expected a noise level 0..100 (mm)");
   dir.write("dataset.yaml", "mount: eye_to_hand\nmoutn: x\n");
   expectInputError([&] { loadDataset(dir.path()); }, "dataset.yaml", 2, "moutn", "not a known key");
   dir.write("dataset.yaml", "mount: eye_to_hand\n");

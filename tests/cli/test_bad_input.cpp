@@ -72,7 +72,7 @@ TEST(Usage, HelpAndUsageErrors) {
   for (const char* command : {"calibrate", "verify", "import-visp"}) {
     r = runPickcell({command, "--help"});
     EXPECT_EQ(r.exit_code, 0) << command;
-    EXPECT_NE(r.out.find(std::string("usage: pickcell ") + command), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(std::string("Usage: pickcell ") + command), std::string::npos) << r.out;
   }
   r = runPickcell({});
   EXPECT_EQ(r.exit_code, 2);

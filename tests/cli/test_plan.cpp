@@ -169,7 +169,7 @@ TEST(PlanCommand, BadOptionsNameTheOptionAndWhatWasExpected) {
   const auto expectUsage = [&](const std::vector<std::string>& args, const std::string& text) {
     std::ostringstream out;
     std::ostringstream err;
-    EXPECT_EQ(run(args, Console{out, err, false}), 2) << text;
+    EXPECT_EQ(run(args, Console{out, err, false}, "test"), 2) << text;
     EXPECT_NE(err.str().find(text), std::string::npos) << err.str();
     EXPECT_NE(err.str().find("see 'pickcell plan --help'"), std::string::npos) << err.str();
     EXPECT_EQ(out.str(), "");
@@ -202,10 +202,10 @@ TEST(PlanCommand, BadOptionsNameTheOptionAndWhatWasExpected) {
       << r.err;
   const auto help = runPickcell({"plan", "--help"});
   EXPECT_EQ(help.exit_code, 0);
-  EXPECT_NE(help.out.find("usage: pickcell plan"), std::string::npos);
+  EXPECT_NE(help.out.find("Usage: pickcell plan"), std::string::npos);
   std::ostringstream main_usage;
   std::ostringstream err;
-  EXPECT_EQ(run({"--help"}, Console{main_usage, err, false}), 0);
+  EXPECT_EQ(run({"--help"}, Console{main_usage, err, false}, "test"), 0);
   EXPECT_NE(main_usage.str().find("  plan "), std::string::npos);
 }
 

@@ -20,7 +20,7 @@ TEST(RegistersCommand, PrintsTheMapWithTheConfiguredFormat) {
   std::ostringstream out;
   std::ostringstream err;
   const Console console{out, err, false};
-  ASSERT_EQ(run({"registers"}, console), 0) << err.str();
+  ASSERT_EQ(run({"registers"}, console, "test"), 0) << err.str();
   EXPECT_NE(out.str().find("setpoint_x"), std::string::npos) << out.str();
   EXPECT_NE(out.str().find("camera_fault"), std::string::npos) << out.str();
 
@@ -31,7 +31,7 @@ TEST(RegistersCommand, PrintsTheMapWithTheConfiguredFormat) {
   std::ostringstream md;
   const Console md_console{md, err, false};
   ASSERT_EQ(run({"registers", "--format", "md", "--config", (dir / "pickcelld.yaml").string()},
-                md_console),
+                md_console, "test"),
             0)
       << err.str();
   EXPECT_NE(md.str().find("| "), std::string::npos);
@@ -47,9 +47,9 @@ TEST(RegistersCommand, PrintsTheMapWithTheConfiguredFormat) {
 
   std::ostringstream bad;
   const Console bad_console{bad, err, false};
-  EXPECT_EQ(run({"registers", "--format", "xml"}, bad_console), 2);
+  EXPECT_EQ(run({"registers", "--format", "xml"}, bad_console, "test"), 2);
   dir.write("bad.yaml", minimalConfig() + "modbus: {float_word_order: BADC}\n");
-  EXPECT_EQ(run({"registers", "--config", (dir / "bad.yaml").string()}, bad_console), 2);
+  EXPECT_EQ(run({"registers", "--config", (dir / "bad.yaml").string()}, bad_console, "test"), 2);
   EXPECT_NE(err.str().find("modbus.float_word_order"), std::string::npos) << err.str();
 }
 

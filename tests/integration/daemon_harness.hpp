@@ -92,6 +92,8 @@ inline fs::path copyShippedSimCell(const fs::path& dir, int port,
   }
   std::string text = readText(source / "pickcelld.yaml");
   text = std::regex_replace(text, std::regex("port: 1502"), "port: " + std::to_string(port));
+  // No status page unless a test asks: parallel daemons would all want port 8080.
+  text = std::regex_replace(text, std::regex("port: 8080"), "port: 0");
   text = std::regex_replace(text, std::regex("state_directory: .*"), "state_directory: state");
   if (!extra_edits_from.empty()) {
     text = std::regex_replace(text, std::regex(extra_edits_from), extra_edits_to);

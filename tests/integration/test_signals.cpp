@@ -1,6 +1,6 @@
-// Signals to the real pickcelld: none of them ends it silently, SIGHUP checks the configuration
-// on disk without touching the running one, and SIGTERM during a cycle still lets the PLC read
-// that cycle's answer before the server closes.
+// Signals to the real pickcelld: none of them ends it silently, SIGHUP reloads a configuration
+// that loads and refuses one that does not (test_reload.cpp has the rest of it), and SIGTERM
+// during a cycle still lets the PLC read that cycle's answer before the server closes.
 #include <gtest/gtest.h>
 
 #include <csignal>
@@ -50,6 +50,9 @@ TEST_F(Signals, HupUsr1Usr2AreHandledAndTheCellKeepsPicking) {
 
   daemon->signal(SIGHUP);
   EXPECT_TRUE(logShows(*daemon, "SIGHUP: configuration " + config_file.string() + " loads"))
+      << daemon->log();
+  EXPECT_TRUE(logShows(*daemon, "SIGHUP: applied between cycles: calibration " +
+                                    (dir / "sim-calibration.yaml").string() + " unchanged"))
       << daemon->log();
   // A broken file on disk is refused; the running configuration stays in service.
   const std::string good = readText(config_file);

@@ -1,5 +1,6 @@
-// The systemd side: the unit file passes `systemd-analyze verify`, and the daemon speaks the
-// notify protocol to a NOTIFY_SOCKET this test listens on, as systemd would.
+// The systemd side: the unit file passes `systemd-analyze verify` and is rated at most 1.5 by
+// `systemd-analyze security`, and the daemon speaks the notify protocol to a NOTIFY_SOCKET this
+// test listens on, as systemd would.
 #include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -8,6 +9,7 @@
 #include <mutex>
 
 #include "daemon_harness.hpp"
+#include "service/daemon_config.hpp"
 
 namespace pickcell::integration {
 namespace {
@@ -42,13 +44,59 @@ TEST(Systemd, UnitFilePassesSystemdAnalyzeVerify) {
   EXPECT_NE(readText(dir / "broken.log").find("Unknown key"), std::string::npos);
 }
 
-TEST(Systemd, InstalledUnitNamesTheInstalledBinary) {
-  const std::string unit = readText(PICKCELL_CONFIGURED_UNIT);
-  EXPECT_NE(unit.find(std::string("ExecStart=") + PICKCELL_INSTALLED_BINARY + " --config"),
-            std::string::npos)
-      << unit;
-  EXPECT_NE(unit.find("Type=notify"), std::string::npos);
-  EXPECT_NE(unit.find("RestartPreventExitStatus=2"), std::string::npos);
+// The unit as the README promises it, tied to the daemon's own default for state_directory.
+TEST(Systemd, UnitRetriesForeverAndKeepsStateInItsStateDirectory) {
+  const std::string unit = readText(fs::path(PICKCELL_SOURCE_DIR) / "systemd/pickcelld.service");
+  for (const std::string line :
+       {"Type=notify", "Restart=on-failure", "RestartPreventExitStatus=2",
+        // A camera that comes up late: no lock-out after StartLimitBurst quick failures.
+        "StartLimitIntervalSec=0", "StateDirectory=pickcell", "DeviceAllow=char-usb_device rw"}) {
+    EXPECT_NE(unit.find("\n" + line + "\n"), std::string::npos) << line;
+  }
+  EXPECT_EQ(unit.find("StartLimitBurst="), std::string::npos);
+  EXPECT_EQ(service::DaemonConfig{}.state_directory, fs::path("/var/lib/pickcell"));
+}
+
+// `systemd-analyze security --offline=yes` on a unit file: the overall exposure, or nullopt
+// when this systemd-analyze cannot compute it (older than systemd 250, no --offline).
+std::optional<double> exposureOf(const fs::path& unit_file, const fs::path& log) {
+  // It exits non-zero above its own threshold; the number printed is what counts here.
+  (void)std::system(("systemd-analyze security --offline=yes " + unit_file.string() + " > " +
+                     log.string() + " 2>&1")
+                        .c_str());
+  std::smatch match;
+  const std::string output = readText(log);
+  if (!std::regex_search(output, match,
+                         std::regex("Overall exposure level for [^:]+: ([0-9]+\\.[0-9]+)"))) {
+    return std::nullopt;
+  }
+  return std::stod(match[1].str());
+}
+
+TEST(Systemd, SecurityExposureAtMostOnePointFive) {
+  if (std::system("systemd-analyze --version > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "systemd-analyze not available";
+  }
+  ScratchDir dir;
+  std::string unit = readText(fs::path(PICKCELL_SOURCE_DIR) / "systemd/pickcelld.service");
+  unit = std::regex_replace(unit, std::regex("ExecStart=/usr/bin/pickcelld"),
+                            std::string("ExecStart=") + PICKCELLD_BINARY);
+  writeText(dir / "pickcelld.service", unit);
+  const auto exposure = exposureOf(dir / "pickcelld.service", dir / "security.log");
+  if (!exposure) {
+    GTEST_SKIP() << "systemd-analyze cannot rate a unit offline: " << readText(dir / "security.log");
+  }
+  EXPECT_LE(*exposure, 1.5) << readText(dir / "security.log");
+
+  // The check can fail: without the private /dev and the narrower system-call filter the same
+  // unit is rated above the limit.
+  std::string weaker = std::regex_replace(unit, std::regex("\nPrivateDevices=yes"),
+                                          "\nPrivateDevices=no");
+  weaker = std::regex_replace(weaker, std::regex("\nSystemCallFilter=~[^\n]*"), "");
+  writeText(dir / "weaker.service", weaker);
+  const auto weaker_exposure = exposureOf(dir / "weaker.service", dir / "weaker.log");
+  ASSERT_TRUE(weaker_exposure) << readText(dir / "weaker.log");
+  EXPECT_GT(*weaker_exposure, 1.5) << readText(dir / "weaker.log");
 }
 
 // Receives datagrams on an AF_UNIX socket, like systemd's notify socket.

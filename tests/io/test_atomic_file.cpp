@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -140,6 +141,76 @@ TEST(AtomicFile, LeavesTheTemporaryFileOfALiveWriterAlone) {
   writeFileAtomically(file, "again\n");
   EXPECT_FALSE(fs::exists(live));
   EXPECT_EQ(readText(file), "again\n");
+}
+
+// kill -9 in the middle of a write (as of `pickcell calibrate` killed while writing its file):
+// the writer dies with its temporary file half written and nothing cleans up after it. The
+// target is untouched, and the next write to it removes the leftover.
+TEST(AtomicFile, AWriterKilledMidWriteLeavesTheOldFileAndTheNextWriteRemovesItsTemporary) {
+  TempDir dir;
+  const fs::path file = dir / "calibration.yaml";
+  writeFileAtomically(file, "old content\n");
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    // Past 4 KiB the kernel raises SIGXFSZ inside write(); its handler is the kill -9.
+    struct sigaction kill_self {};
+    kill_self.sa_handler = [](int) { ::raise(SIGKILL); };
+    ::sigaction(SIGXFSZ, &kill_self, nullptr);
+    struct rlimit small {};
+    ::getrlimit(RLIMIT_FSIZE, &small);
+    small.rlim_cur = 4096;
+    ::setrlimit(RLIMIT_FSIZE, &small);
+    try {
+      writeFileAtomically(file, std::string(1 << 20, 'x'));
+    } catch (...) {
+    }
+    ::_exit(0);  // not reached when the kill works
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << "status " << status;
+  EXPECT_EQ(readText(file), "old content\n");
+  std::set<std::string> left = namesIn(dir.path());
+  left.erase("calibration.yaml");
+  ASSERT_EQ(left.size(), 1u) << "the killed writer left no temporary file";
+  const std::string temporary = *left.begin();
+  EXPECT_EQ(temporary.rfind(temporaryNamePrefix(file), 0), 0u) << temporary;
+  EXPECT_EQ(fs::file_size(dir / temporary), 4096u);
+
+  writeFileAtomically(file, "new content\n");
+  EXPECT_EQ(readText(file), "new content\n");
+  EXPECT_EQ(namesIn(dir.path()), std::set<std::string>{"calibration.yaml"});
+}
+
+// The directory is flushed after the rename, so the rename survives a power loss. Shown by making
+// that flush impossible: with one free file descriptor (the limit), the temporary file takes it,
+// opening the directory then fails, and the error says the content is in place but not durable.
+TEST(AtomicFile, TheDirectoryIsFlushedAfterTheRename) {
+  TempDir dir;
+  const fs::path file = dir / "c.yaml";
+  writeFileAtomically(file, "old\n");
+  const int lowest_free = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  ASSERT_GE(lowest_free, 0);
+  ::close(lowest_free);
+  struct rlimit saved {};
+  ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &saved), 0);
+  struct rlimit one_free = saved;
+  one_free.rlim_cur = static_cast<rlim_t>(lowest_free) + 1;
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &one_free), 0);
+  std::string error;
+  try {
+    writeFileAtomically(file, "new\n");
+  } catch (const InputError& e) {
+    error = e.what();
+  }
+  ::setrlimit(RLIMIT_NOFILE, &saved);
+  EXPECT_NE(error.find("was replaced, but flushing directory '" + dir.path().string() + "' failed"),
+            std::string::npos)
+      << error;
+  EXPECT_NE(error.find("may not survive a power loss"), std::string::npos) << error;
+  EXPECT_EQ(readText(file), "new\n");  // renamed before the flush
+  EXPECT_EQ(namesIn(dir.path()), std::set<std::string>{"c.yaml"});
 }
 
 TEST(AtomicFile, TemporaryNamePrefix) {

@@ -3,6 +3,8 @@
 // polygon of projected boundary points), the quantity a centroid can measure.
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -534,10 +536,23 @@ TEST(DetectorReal, ChessboardEyeInHand) {
       continue;
     }
     ++found;
-    ASSERT_EQ(d.image_points.size(), 54u);
+    // A corner that is no clean junction may be left out (detector_junctions.cpp), never more.
+    ASSERT_GE(d.image_points.size(), 50u) << "image " << n;
+    if (d.image_points.size() < 54u) {
+      std::printf("[ report ] eye-in-hand image %d: %zu of 54 corners kept\n", n,
+                  d.image_points.size());
+    }
+    std::map<int, Vector2d> by_index;
+    for (std::size_t k = 0; k < d.image_points.size(); ++k) {
+      by_index[d.object_indices[k]] = d.image_points[k];
+    }
+    const auto corner = [&](int i) {
+      const auto it = by_index.find(i);
+      return it != by_index.end() ? it->second : Vector2d(by_index.begin()->second);
+    };
     // Right-handed as seen: the y axis is 90 degrees clockwise (image v down) from the x axis.
-    const Vector2d axis = d.image_points[8] - d.image_points[0];
-    const Vector2d yaxis = d.image_points[45] - d.image_points[0];
+    const Vector2d axis = corner(8) - corner(0);
+    const Vector2d yaxis = corner(45) - corner(0);
     EXPECT_GT(axis.x() * yaxis.y() - axis.y() * yaxis.x(), 0) << "image " << n;
   }
   std::printf("[ report ] eye-in-hand chessboard: found in %d of 8 images\n", found);

@@ -1,0 +1,171 @@
+#!/bin/sh
+# The Debian package end to end, as root (CI): build it with cpack from a built tree, lint it,
+# install it with dpkg, check what it installed (programs, man pages, completion, the unit and
+# its security exposure, the configuration), then purge it. Leaves the machine as it found it:
+# the purge runs on every exit, and a pickcell already installed is left alone (exit 1).
+#   sh tests/package/check-package.sh BUILD_DIR
+# Exit 0 when every check passed; otherwise 1, each failed check printed as "FAIL: ...".
+set -u
+if [ $# -ne 1 ] || [ ! -f "$1/CMakeCache.txt" ]; then
+    echo "usage: $0 BUILD_DIR (a configured and built pickcell tree)" >&2
+    exit 2
+fi
+build=$(cd "$1" && pwd)
+here=$(cd "$(dirname "$0")" && pwd)
+max_exposure=1.5
+failures=0
+installed=no
+absent_before=""
+work=$(mktemp -d)
+
+fail() {
+    echo "FAIL: $*"
+    failures=$((failures + 1))
+}
+pass() { echo "ok: $*"; }
+
+cleanup() {
+    if [ "$installed" = yes ]; then
+        dpkg --purge pickcell >"$work/purge.log" 2>&1 || { cat "$work/purge.log"; echo "FAIL: dpkg --purge pickcell"; }
+    fi
+    # What --check may have created for a state directory that was not there before.
+    for path in $absent_before; do rm -rf "$path"; done
+    rm -rf "$work"
+}
+trap cleanup EXIT
+trap 'exit 1' HUP INT TERM
+
+if [ "$(id -u)" -ne 0 ]; then
+    echo "FAIL: must run as root (dpkg -i / --purge)"
+    exit 1
+fi
+if dpkg-query -W -f='${Status}' pickcell 2>/dev/null | grep -q 'ok installed'; then
+    echo "FAIL: pickcell is already installed here; not touching it"
+    exit 1
+fi
+for path in /etc/pickcell /lib/systemd/system/pickcelld.service; do
+    if [ -e "$path" ]; then
+        echo "FAIL: $path exists without the package; not touching it"
+        exit 1
+    fi
+done
+for path in /var/lib/pickcell /var/lib/private/pickcell; do
+    [ -e "$path" ] || [ -L "$path" ] || absent_before="$absent_before $path"
+done
+
+# 1. Build the package (cpack builds the tree first, but with one job; a built tree: no-op).
+rm -f "$build"/pickcell_*.deb
+if ! cmake --build "$build" -j2 >"$work/build.log" 2>&1; then
+    tail -30 "$work/build.log"
+    echo "FAIL: cmake --build $build"
+    exit 1
+fi
+if ! (cd "$build" && cpack -G DEB) >"$work/cpack.log" 2>&1; then
+    cat "$work/cpack.log"
+    echo "FAIL: cpack -G DEB in $build"
+    exit 1
+fi
+deb=$(ls "$build"/pickcell_*.deb)
+pass "cpack: $(basename "$deb")"
+
+# 2. lintian: no error or warning (overrides carry their reason in the package).
+if lintian --fail-on error,warning --display-info "$deb" >"$work/lintian.log" 2>&1; then
+    pass "lintian $(lintian --version | cut -d' ' -f2): no error or warning, $(grep -c '^I:' "$work/lintian.log") info tag(s)"
+else
+    fail "lintian (run 'lintian -i $deb' for the explanations):"
+fi
+grep -v 'running with root privileges' "$work/lintian.log"
+
+# 3. Install it.
+if dpkg -i "$deb" >"$work/dpkg.log" 2>&1; then
+    installed=yes
+    pass "dpkg -i"
+else
+    installed=yes  # half-installed: purge it all the same
+    cat "$work/dpkg.log"
+    fail "dpkg -i $deb"
+    exit 1
+fi
+
+# 4. What it installed.
+conffiles=$(dpkg-query -W -f='${Conffiles}\n' pickcell | awk 'NF {print $1}' | sort | tr '\n' ' ')
+[ "$conffiles" = "/etc/pickcell/flange-board.yaml /etc/pickcell/pickcelld.yaml /etc/pickcell/sim-calibration.yaml /etc/pickcell/work-target.yaml " ] \
+    && pass "conffiles: $conffiles" || fail "conffiles: '$conffiles'"
+grep -q '^state_directory: /var/lib/pickcell$' /etc/pickcell/pickcelld.yaml \
+    && pass "/etc/pickcell/pickcelld.yaml: state_directory /var/lib/pickcell" \
+    || fail "/etc/pickcell/pickcelld.yaml does not set state_directory: /var/lib/pickcell"
+for program in pickcell pickcelld pickcell-sim-plc pickcell-camera-probe pickcell-synth; do
+    [ -x "/usr/bin/$program" ] || { fail "/usr/bin/$program missing"; continue; }
+    "/usr/bin/$program" --help >/dev/null 2>&1 || fail "$program --help exits non-zero"
+    version=$("/usr/bin/$program" --version 2>/dev/null)
+    [ "$version" = "$program $(dpkg-query -W -f='${Version}' pickcell | sed 's/-[^-]*$//')" ] \
+        || fail "$program --version says '$version'"
+    page=/usr/share/man/man1/$program.1.gz
+    if [ -f "$page" ] && man -l "$page" 2>"$work/man.err" | grep -q "$program"; then
+        [ -s "$work/man.err" ] && fail "man $program: $(cat "$work/man.err")"
+    else
+        fail "man page $page missing or empty"
+    fi
+    [ -f "/usr/share/bash-completion/completions/$program" ] || fail "no bash completion for $program"
+done
+for doc in README.md copyright changelog.Debian.gz; do
+    [ -f "/usr/share/doc/pickcell/$doc" ] || fail "/usr/share/doc/pickcell/$doc missing"
+done
+[ -f /usr/share/pickcell/config/real-cell.example.yaml ] || fail "examples missing in /usr/share/pickcell/config"
+pass "programs, --help/--version, man pages, completion files, docs checked"
+
+# 5. The installed configuration and unit.
+if pickcelld --check --config /etc/pickcell/pickcelld.yaml >"$work/check.log" 2>&1; then
+    pass "pickcelld --check --config /etc/pickcell/pickcelld.yaml"
+else
+    cat "$work/check.log"
+    fail "pickcelld --check --config /etc/pickcell/pickcelld.yaml"
+fi
+unit=$(dpkg -L pickcell | grep '/systemd/system/pickcelld.service$')
+[ "$unit" = /lib/systemd/system/pickcelld.service ] || fail "unit installed as '$unit'"
+grep -q '^ExecStart=/usr/bin/pickcelld --config /etc/pickcell/pickcelld.yaml$' "$unit" \
+    || fail "$unit: ExecStart is not /usr/bin/pickcelld"
+if systemd-analyze verify --man=yes "$unit" >"$work/verify.log" 2>&1 && ! grep -q . "$work/verify.log"; then
+    pass "systemd-analyze verify $unit (with its man: documentation)"
+else
+    cat "$work/verify.log"
+    fail "systemd-analyze verify $unit"
+fi
+systemd-analyze security --offline=yes "$unit" >"$work/security.log" 2>&1
+exposure=$(sed -n 's/.*Overall exposure level for pickcelld.service: \([0-9.]*\).*/\1/p' "$work/security.log")
+if [ -z "$exposure" ]; then
+    cat "$work/security.log"
+    fail "systemd-analyze security --offline=yes computed no exposure"
+elif awk -v e="$exposure" -v m="$max_exposure" 'BEGIN { exit !(e <= m) }'; then
+    pass "systemd-analyze security --offline=yes: exposure $exposure (<= $max_exposure)"
+else
+    grep '✗' "$work/security.log"
+    fail "systemd-analyze security: exposure $exposure > $max_exposure"
+fi
+[ -f /lib/udev/rules.d/70-pickcell-usb3vision.rules ] || fail "udev rule not in /lib/udev/rules.d"
+
+# 6. bash completion, through bash-completion itself.
+if [ -f /usr/share/bash-completion/bash_completion ]; then
+    if bash "$here/completion-check.bash" >"$work/completion.log" 2>&1; then
+        pass "bash completion: $(tr '\n' ' ' <"$work/completion.log")"
+    else
+        cat "$work/completion.log"
+        fail "bash completion"
+    fi
+else
+    echo "skip: bash completion (bash-completion not installed)"
+fi
+
+# 7. Purge, and nothing of it left.
+dpkg --purge pickcell >"$work/purge.log" 2>&1 || { cat "$work/purge.log"; fail "dpkg --purge pickcell"; }
+installed=no
+for path in /etc/pickcell /usr/bin/pickcelld /lib/systemd/system/pickcelld.service /usr/share/doc/pickcell; do
+    [ -e "$path" ] && fail "$path left after dpkg --purge"
+done
+pass "dpkg --purge pickcell"
+
+if [ "$failures" -ne 0 ]; then
+    echo "check-package: $failures check(s) failed"
+    exit 1
+fi
+echo "check-package: all checks passed"
