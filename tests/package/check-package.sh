@@ -77,11 +77,10 @@ fi
 grep -v 'running with root privileges' "$work/lintian.log"
 
 # 3. Install it.
+installed=yes  # from here on the trap purges, also when dpkg -i fails or is interrupted
 if dpkg -i "$deb" >"$work/dpkg.log" 2>&1; then
-    installed=yes
     pass "dpkg -i"
 else
-    installed=yes  # half-installed: purge it all the same
     cat "$work/dpkg.log"
     fail "dpkg -i $deb"
     exit 1
@@ -89,11 +88,13 @@ fi
 
 # 4. What it installed.
 conffiles=$(dpkg-query -W -f='${Conffiles}\n' pickcell | awk 'NF {print $1}' | sort | tr '\n' ' ')
-[ "$conffiles" = "/etc/pickcell/flange-board.yaml /etc/pickcell/pickcelld.yaml /etc/pickcell/sim-calibration.yaml /etc/pickcell/work-target.yaml " ] \
-    && pass "conffiles: $conffiles" || fail "conffiles: '$conffiles'"
-grep -q '^state_directory: /var/lib/pickcell$' /etc/pickcell/pickcelld.yaml \
-    && pass "/etc/pickcell/pickcelld.yaml: state_directory /var/lib/pickcell" \
-    || fail "/etc/pickcell/pickcelld.yaml does not set state_directory: /var/lib/pickcell"
+expected="/etc/pickcell/flange-board.yaml /etc/pickcell/pickcelld.yaml /etc/pickcell/sim-calibration.yaml /etc/pickcell/work-target.yaml "
+if [ "$conffiles" = "$expected" ]; then pass "conffiles: $conffiles"; else fail "conffiles: '$conffiles'"; fi
+if grep -q '^state_directory: /var/lib/pickcell$' /etc/pickcell/pickcelld.yaml; then
+    pass "/etc/pickcell/pickcelld.yaml: state_directory /var/lib/pickcell"
+else
+    fail "/etc/pickcell/pickcelld.yaml does not set state_directory: /var/lib/pickcell"
+fi
 for program in pickcell pickcelld pickcell-sim-plc pickcell-camera-probe pickcell-synth; do
     [ -x "/usr/bin/$program" ] || { fail "/usr/bin/$program missing"; continue; }
     "/usr/bin/$program" --help >/dev/null 2>&1 || fail "$program --help exits non-zero"
