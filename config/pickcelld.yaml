@@ -82,6 +82,13 @@ http:
   bind: 127.0.0.1
   port: 8080                    # 0 = no status server
 
+# What the camera saw, kept under <state_directory>/records/ (README "Cycle records").
+records:
+  enabled: true
+  max_count: 1000               # records in the ring; the oldest go first
+  max_mb: 500                   # MiB of JSON and PNGs together
+  keep_successes: 20            # failures always keep their images; the last 20 successes too
+
 jobs:
   - id: 1
     name: part top grasp

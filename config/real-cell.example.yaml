@@ -39,6 +39,13 @@ http:
   allowed_clients:              # everything else is answered 403
     - 192.168.10.0/24
 
+# What the camera saw, kept under <state_directory>/records/ (README "Cycle records").
+records:
+  enabled: true
+  max_count: 1000               # records in the ring; the oldest go first
+  max_mb: 500                   # MiB of JSON and PNGs together
+  keep_successes: 20            # failures always keep their images; the last 20 successes too
+
 jobs:
   - id: 1
     name: housing, top grasp

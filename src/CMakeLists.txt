@@ -31,6 +31,8 @@ target_link_libraries(pickcell_sim PUBLIC pickcell_vision pickcell_io ${OpenCV_L
 pickcell_module(pickcell_calibration calibration)
 target_link_libraries(pickcell_calibration PUBLIC pickcell_vision pickcell_io Ceres::ceres
   yaml-cpp Threads::Threads)
+# The calibration file records the pickcell that computed it (calibration::pickcellVersion).
+target_compile_definitions(pickcell_calibration PRIVATE PICKCELL_VERSION="${PROJECT_VERSION}")
 
 # The pick cycle, the register map and the cell's state machines; drivers and the daemon build on it.
 pickcell_module(pickcell_cell cell)
@@ -41,10 +43,11 @@ pickcell_module(pickcell_service service)
 target_link_libraries(pickcell_service PUBLIC pickcell_calibration pickcell_cell pickcell_camera
   pickcell_modbus PkgConfig::SYSTEMD yaml-cpp Threads::Threads PRIVATE PkgConfig::HTTPLIB)
 
-# The offline pickcell command line: no camera SDK, no Modbus, no systemd (`pickcell status` is an
-# HTTP client of pickcelld's status page).
+# The offline pickcell command line: it opens no camera and serves no Modbus (`pickcell status` is
+# an HTTP client of pickcelld's status page). `pickcell replay` and `pickcell records` read
+# pickcelld's configuration and records with the daemon's own code, hence the service library.
 pickcell_module(pickcell_cli cli)
 target_link_libraries(pickcell_cli PUBLIC pickcell_calibration pickcell_cell pickcell_vision
-  pickcell_io yaml-cpp PRIVATE PkgConfig::HTTPLIB)
+  pickcell_io yaml-cpp PRIVATE pickcell_service PkgConfig::HTTPLIB)
 
 add_subdirectory(app)

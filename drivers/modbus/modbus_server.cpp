@@ -17,6 +17,7 @@
 #include <mutex>
 #include <optional>
 #include <stdexcept>
+#include <string_view>
 #include <thread>
 
 #include "modbus/client_rule.hpp"
@@ -54,15 +55,17 @@ ClientRule allowedClient(const std::string& text) {
   return *rule;
 }
 
-std::string peerText(const sockaddr_in& peer) {
+std::string addressText(const sockaddr_in& peer) {
   std::array<char, INET_ADDRSTRLEN> buf{};
   inet_ntop(AF_INET, &peer.sin_addr, buf.data(), buf.size());
-  return std::string(buf.data()) + ":" + std::to_string(ntohs(peer.sin_port));
+  return buf.data();
 }
 
 struct Client {
   int fd = -1;
-  std::string peer;
+  std::string address;  ///< the IPv4 address: the connection log's rate-limit key
+  std::string peer;     ///< address:port
+  bool listed = false;  ///< named by a non-empty allowed_clients
   std::vector<std::uint8_t> buffer;
   Clock::time_point last_request;   ///< connect time, then each complete request's
   Clock::time_point frame_started;  ///< when the buffered partial frame's first byte came
@@ -89,8 +92,10 @@ struct ModbusServer::Impl {
   ModbusServerStats stats;
 
   std::vector<Client> clients;
+  io::EventRateLimiter connection_log;  // server thread only
 
-  Impl(const ModbusServerConfig& c, cell::RegisterBank& b) : config(c), bank(b) {}
+  Impl(const ModbusServerConfig& c, cell::RegisterBank& b)
+      : config(c), bank(b), connection_log(c.connection_log_limit) {}
 
   ~Impl() {
     for (auto& client : clients) ::close(client.fd);
@@ -107,6 +112,19 @@ struct ModbusServer::Impl {
 
   void log(const std::string& message) const {
     if (config.log) config.log(message);
+  }
+
+  // A connection event: logged unless the rate limit holds it back for the next summary.
+  void logClient(const std::string& address, std::string_view kind, bool listed,
+                 const std::string& message) {
+    if (!config.log) return;
+    if (connection_log.admit(address, kind, Clock::now(), listed)) log(message);
+  }
+
+  // The summary of held-back connection events, when due (or all of it, at the end).
+  void logSuppressed(bool final_flush) {
+    const auto summary = final_flush ? connection_log.flush() : connection_log.poll(Clock::now());
+    if (summary) log(io::summaryText(*summary, "client connection events"));
   }
 
   template <typename F>
@@ -195,19 +213,23 @@ struct ModbusServer::Impl {
         }
         return;  // EAGAIN: nothing more pending
       }
-      const std::string who = peerText(peer);
+      const std::string address = addressText(peer);
+      const std::string who = address + ":" + std::to_string(ntohs(peer.sin_port));
       if (!isAllowed(peer)) {
         count([](auto& s) { ++s.rejected_not_allowed; });  // before close: observers see it
         ::close(fd);
-        log("client " + who + " refused: address not in allowed_clients");
+        logClient(address, "refused not allowed", false,
+                  "client " + who + " refused: address not in allowed_clients");
         continue;
       }
+      const bool listed = !allowed.empty();
       if (fd >= FD_SETSIZE ||
           (static_cast<int>(clients.size()) >= config.max_clients && !evictFor(who))) {
         count([](auto& s) { ++s.rejected_too_many; });
         ::close(fd);
-        log("client " + who + " refused: max_clients (" + std::to_string(config.max_clients) +
-            ") reached");
+        logClient(address, "refused max_clients", listed,
+                  "client " + who + " refused: max_clients (" + std::to_string(config.max_clients) +
+                      ") reached");
         continue;
       }
       const int one = 1;
@@ -216,12 +238,12 @@ struct ModbusServer::Impl {
       // replies fills it soon, send() fails, and the client is dropped.
       const int send_buffer = kClientSendBuffer;
       ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &send_buffer, sizeof(send_buffer));
-      clients.push_back({fd, who, {}, Clock::now(), {}});
+      clients.push_back({fd, address, who, listed, {}, Clock::now(), {}});
       count([&](auto& s) {
         ++s.connections_accepted;
         s.clients_now = static_cast<int>(clients.size());
       });
-      log("client " + who + " connected");
+      logClient(address, "connected", listed, "client " + who + " connected");
     }
   }
 
@@ -234,7 +256,7 @@ struct ModbusServer::Impl {
         [](const Client& a, const Client& b) { return a.last_request < b.last_request; });
     if (Clock::now() - oldest->last_request < config.evict_idle_after) return false;
     count([](auto& s) { ++s.evicted; });
-    drop(static_cast<std::size_t>(oldest - clients.begin()),
+    drop(static_cast<std::size_t>(oldest - clients.begin()), "evicted",
          ("no request for the longest time, slot given to " + newcomer).c_str());
     return true;
   }
@@ -328,8 +350,10 @@ struct ModbusServer::Impl {
     return Drop::kNone;
   }
 
-  void drop(std::size_t index, const char* why) {
-    log("client " + clients[index].peer + " closed: " + why);
+  // `kind` names the reason in the rate limit's summary ("closed idle_timeout").
+  void drop(std::size_t index, std::string_view kind, const char* why) {
+    const Client& client = clients[index];
+    logClient(client.address, kind, client.listed, "client " + client.peer + " closed: " + why);
     const int fd = clients[index].fd;
     clients.erase(clients.begin() + static_cast<std::ptrdiff_t>(index));
     count([&](auto& s) { s.clients_now = static_cast<int>(clients.size()); });
@@ -345,10 +369,10 @@ struct ModbusServer::Impl {
       if (config.frame_timeout.count() > 0 && !c.buffer.empty() &&
           now - c.frame_started > config.frame_timeout) {
         count([](auto& s) { ++s.dropped_slow_frame; });
-        drop(i, "request not completed within frame_timeout");
+        drop(i, "closed frame_timeout", "request not completed within frame_timeout");
       } else if (config.idle_timeout.count() > 0 && now - c.last_request > config.idle_timeout) {
         count([](auto& s) { ++s.dropped_idle; });
-        drop(i, "idle timeout");
+        drop(i, "closed idle_timeout", "idle timeout");
       }
     }
   }
@@ -387,22 +411,25 @@ struct ModbusServer::Impl {
             break;
           case Drop::kPeerClosed:
             count([](auto& s) { ++s.closed_by_peer; });
-            drop(i, "by peer");
+            drop(i, "closed by peer", "by peer");
             break;
           case Drop::kBadFrame:
             count([](auto& s) { ++s.dropped_bad_frame; });
-            drop(i, "bad Modbus/TCP frame");
+            drop(i, "closed bad frame", "bad Modbus/TCP frame");
             break;
           case Drop::kSendFailed:
             count([](auto& s) { ++s.dropped_send_failed; });
-            drop(i, "reply could not be sent");
+            drop(i, "closed send failed", "reply could not be sent");
             break;
         }
       }
       dropExpired();
       if (FD_ISSET(listen_fd, &readable)) acceptPending();
+      logSuppressed(false);
     }
-    for (std::size_t i = clients.size(); i-- > 0;) drop(i, "server stopping");
+    for (std::size_t i = clients.size(); i-- > 0;)
+      drop(i, "closed server stopping", "server stopping");
+    logSuppressed(true);
   }
 };
 

@@ -27,6 +27,7 @@
 
 #include "cell/register_bank.hpp"
 #include "io/errors.hpp"
+#include "io/event_rate_limiter.hpp"
 
 namespace pickcell::drivers {
 
@@ -59,6 +60,12 @@ struct ModbusServerConfig {
   /// Optional sink for connection events ("client 10.0.0.5:50123 connected"); called from the
   /// server thread, must not block.
   std::function<void(const std::string&)> log;
+  /// Connection events (connected, closed, refused) are rate-limited per client address: a
+  /// connection storm logs its first events and then one summary counting them by kind
+  /// ("1670 connected, 1671 closed by peer, 3 evicted"), not a line per connect. Addresses
+  /// named in a non-empty allowed_clients (the PLC) keep their own budget however many other
+  /// addresses storm.
+  io::RateLimitSettings connection_log_limit;
 };
 
 /// Setup failed: bad address, port in use, mismatching options. key() names the config key.

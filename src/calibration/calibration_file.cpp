@@ -1,5 +1,10 @@
 #include "calibration/calibration_file.hpp"
 
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <ctime>
 #include <optional>
 #include <string>
 #include <utility>
@@ -7,11 +12,14 @@
 #include <yaml-cpp/yaml.h>
 
 #include "calibration/dataset.hpp"
+#include "calibration/detection_cache.hpp"
 #include "calibration/report.hpp"
 #include "geometry/pose_convention.hpp"
 #include "io/atomic_file.hpp"
 #include "io/errors.hpp"
 #include "io/yaml_read.hpp"
+#include "io/yaml_write.hpp"
+#include "vision/image_io.hpp"
 
 namespace pickcell::calibration {
 namespace {
@@ -20,6 +28,40 @@ namespace fs = std::filesystem;
 using io::yaml_read::MapReader;
 
 constexpr std::string_view kFormat = "pickcell-calibration-1";
+// The calibration file: top-level keys and their values are blocks, anything deeper one line
+// (as report::calibrationYaml).
+constexpr int kCalibrationBlockLevels = 2;
+
+// The provenance keys and their fields, in the file's order.
+using ProvenanceField = std::pair<const char*, std::string Provenance::*>;
+constexpr std::array<ProvenanceField, 4> kProvenanceKeys = {{
+    {"created", &Provenance::created},
+    {"pickcell_version", &Provenance::pickcell_version},
+    {"host", &Provenance::host},
+    {"dataset_hash", &Provenance::dataset_hash},
+}};
+
+std::string utcNow() {
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  return text;
+}
+
+std::string hostName() {
+  char name[256] = {};
+  if (gethostname(name, sizeof name - 1) != 0) return "";
+  return name;
+}
+
+// Absent keys are unknown (files before these fields); present ones must be text.
+Provenance readProvenance(const MapReader& map) {
+  Provenance p;
+  for (const auto& [key, field] : kProvenanceKeys) p.*field = map.optionalText(key).value_or("");
+  return p;
+}
 
 // A transform entry: `matrix` is authoritative; `xyz_mm_rpy_deg` alone also works (hand-written
 // files), and when both are there they must agree, so an edit of one is not silently ignored.
@@ -75,8 +117,9 @@ Mount readFormatAndMount(const MapReader& map) {
   const std::string mount = map.text("mount");
   const auto m = parseMount(mount);
   if (!m) map.fail("mount", "is '" + mount + "', expected eye_to_hand or eye_in_hand");
-  map.allowOnly({"format", "mount", cameraKey(*m), targetKey(*m), "camera", "intrinsics_mode",
-                 "rms_px", "counts", "robot_sigma", "uncertainty", "solver", "dataset", "samples"});
+  map.allowOnly({"format", "mount", "created", "pickcell_version", "host", "dataset_hash",
+                 cameraKey(*m), targetKey(*m), "camera", "intrinsics_mode", "rms_px", "counts",
+                 "robot_sigma", "uncertainty", "solver", "dataset", "samples"});
   return *m;
 }
 
@@ -171,12 +214,66 @@ std::string_view targetKey(Mount mount) {
   return mount == Mount::kEyeInHand ? "base_T_target" : "flange_T_target";
 }
 
+std::string_view pickcellVersion() {
+  return PICKCELL_VERSION;
+}
+
+std::string datasetHash(const Dataset& dataset) {
+  std::string text;
+  for (const DatasetEntry& entry : dataset.entries) {
+    std::string bytes;
+    try {
+      bytes = vision::readImageFile(entry.image);
+    } catch (const InputError& e) {
+      throw InputError(dataset.poses_file, entry.line, "", entry.image_text + ": " + e.what());
+    }
+    text += entry.image_text + "\n" + hexText(fnv1a64(bytes)) + " " +
+            std::to_string(bytes.size()) + "\n";
+    for (int i = 0; i < 16; ++i) {
+      char number[32];
+      std::snprintf(number, sizeof number, "%.17g ", entry.base_T_flange.matrix()(i / 4, i % 4));
+      text += number;
+    }
+    text += "\n";
+  }
+  return "fnv1a64:" + hexText(fnv1a64(text));
+}
+
+Provenance provenanceNow(const Dataset& dataset) {
+  return {utcNow(), std::string(pickcellVersion()), hostName(), datasetHash(dataset)};
+}
+
+std::string provenanceText(const Provenance& p) {
+  if (p.created.empty() && p.pickcell_version.empty() && p.host.empty() &&
+      p.dataset_hash.empty()) {
+    return "created: unknown (the file predates the created, pickcell_version, host and "
+           "dataset_hash keys)";
+  }
+  const auto known = [](const std::string& value) { return value.empty() ? "unknown" : value; };
+  return "created " + known(p.created) + " by pickcell " + known(p.pickcell_version) + " on " +
+         (p.host.empty() ? std::string("an unknown host") : p.host) + ", dataset " +
+         known(p.dataset_hash);
+}
+
+io::Document calibrationFileDocument(const CalibrationRecord& record) {
+  const io::Document plain = report::calibrationDocument(record);
+  io::Document doc = io::Document::object();
+  for (const auto& [key, value] : plain.items()) {
+    doc[key] = value;
+    if (key != "mount") continue;
+    for (const auto& [name, field] : kProvenanceKeys) {
+      if (!(record.provenance.*field).empty()) doc[name] = record.provenance.*field;
+    }
+  }
+  return doc;
+}
+
 void writeCalibrationFile(const fs::path& path, const CalibrationRecord& record) {
   std::string text =
       "# pickcell calibration file. Transforms a_T_b: pose of frame b in frame a, mm and deg;\n"
       "# 'matrix' is authoritative (row-major 4x4), xyz_mm_rpy_deg is R = Rz(yaw) Ry(pitch) "
       "Rx(roll).\n";
-  text += report::calibrationYaml(record);
+  text += io::yaml_write::toYaml(calibrationFileDocument(record), kCalibrationBlockLevels);
   io::writeFileAtomically(path, text);
 }
 
@@ -200,6 +297,7 @@ CalibrationRecord readCalibrationFile(const fs::path& path) {
   if (map.has("rms_px")) r.rms_px = nonNegative(map, "rms_px");
   readSummary(map, r);
   r.dataset = map.optionalText("dataset").value_or("");
+  r.provenance = readProvenance(map);
   r.samples = readSamples(map);
   return r;
 }

@@ -10,9 +10,12 @@
 #include "calibration/covariance.hpp"
 #include "calibration/handeye.hpp"
 #include "geometry/transform.hpp"
+#include "io/json_write.hpp"
 #include "vision/camera_model.hpp"
 
 namespace pickcell::calibration {
+
+struct Dataset;  // dataset.hpp
 
 enum class SampleStatus {
   kUsed,      ///< in the solution
@@ -30,6 +33,16 @@ struct SampleRecord {
   double correction_mm = 0;
   double correction_deg = 0;
   double error_sigma = 0;
+};
+
+/// Where, when and from what a calibration was computed. Empty strings when not known: files
+/// written before pickcell recorded them read back without these keys.
+struct Provenance {
+  std::string created;           ///< UTC, ISO 8601 to the second: "2024-05-17T08:30:00Z"
+  std::string pickcell_version;  ///< the pickcell that computed it, e.g. "0.1.0"
+  std::string host;              ///< the machine's host name
+  /// "fnv1a64:" and 16 hex digits (datasetHash): the same images and poses give the same hash.
+  std::string dataset_hash;
 };
 
 struct CalibrationRecord {
@@ -56,12 +69,38 @@ struct CalibrationRecord {
   double solve_seconds = 0;
   int iterations = 0;
   std::string dataset;  ///< the dataset directory it was computed from
+  Provenance provenance;
   std::vector<SampleRecord> samples;
 };
 
 /// The file's key for robot_T_camera / robot_T_target under `mount`.
 std::string_view cameraKey(Mount mount);
 std::string_view targetKey(Mount mount);
+
+/// The version of this pickcell build (the project version CMake sets).
+std::string_view pickcellVersion();
+
+/// Hash of a dataset: FNV-1a 64 over, per entry in poses.csv order, the image path as written,
+/// the image file's FNV-1a 64 and length, and the recorded pose (the 16 numbers, exactly), as
+/// "fnv1a64:" + 16 hex digits. Reads every image; throws pickcell::InputError naming
+/// poses.csv:line and the image that cannot be read. It tells datasets apart; it is no defence
+/// against a crafted collision.
+std::string datasetHash(const Dataset& dataset);
+
+/// The provenance of a calibration computed now, on this machine, from `dataset`: the UTC time,
+/// pickcellVersion(), the host name ("" when it cannot be had) and datasetHash(). Throws what
+/// datasetHash() throws.
+Provenance provenanceNow(const Dataset& dataset);
+
+/// One line: "created 2024-05-17T08:30:00Z by pickcell 0.1.0 on cellpc, dataset
+/// fnv1a64:0123456789abcdef"; what is not known is said so ("created: unknown (the file
+/// predates these fields)").
+std::string provenanceText(const Provenance& provenance);
+
+/// The calibration file's document (the calibrate --json output): report::calibrationDocument
+/// with the provenance keys (created, pickcell_version, host, dataset_hash) after `mount`;
+/// unknown ones are left out.
+io::Document calibrationFileDocument(const CalibrationRecord& record);
 
 /// Writes the calibration file atomically. Throws pickcell::InputError if it cannot be written;
 /// then no file is created and an existing one is left as it was.

@@ -218,6 +218,7 @@ Commissioning::Step Commissioning::solve() {
   job.box_min = pick_.config().workspace.min_mm;
   job.box_max = pick_.config().workspace.max_mm;
   job.threads = config_->solver_threads;
+  job.report_directory = reportDirectories(store_.directory()).pending;
   {
     const std::lock_guard lock(mutex_);
     registers_.solve_state = SolveState::kRunning;
@@ -256,6 +257,12 @@ void Commissioning::onSolveDone() {
     const bool weak = j.verdict != calibration::Verdict::kOk && covariance.available;
     suggestNextLocked(weak ? std::optional(covariance) : std::nullopt);
     publishLocked();
+  }
+  if (!outcome->report_error.empty()) {
+    warning("solve: the calibration report could not be written: " + outcome->report_error);
+  } else if (outcome->report_written) {
+    line += "; report in " + reportDirectories(store_.directory()).pending.string() + " (" +
+            fixed(outcome->report_seconds, 1) + " s)";
   }
   if (j.verdict == calibration::Verdict::kOk) {
     notice(line + "; sigma " + fixed(j.sigma_mm, 3) + " mm " + fixed(j.sigma_deg, 4) +

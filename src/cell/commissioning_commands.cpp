@@ -3,7 +3,9 @@
 #include <cstdio>
 
 #include "cell/commissioning.hpp"
+#include "calibration/report_html.hpp"
 #include "cell/locate.hpp"
+#include "cell/solve_worker.hpp"
 #include "cell/workspace.hpp"
 #include "io/errors.hpp"
 
@@ -21,6 +23,33 @@ std::string poseText(const geometry::Transform& pose) {
   return "x=" + fixed(p.x_mm, 3) + " y=" + fixed(p.y_mm, 3) + " z=" + fixed(p.z_mm, 3) +
          " roll=" + fixed(p.roll_deg, 4) + " pitch=" + fixed(p.pitch_deg, 4) +
          " yaw=" + fixed(p.yaw_deg, 4);
+}
+
+// accept: the active report becomes the previous one and the solve's pending report the active
+// one, as the calibration files move. Not fatal: the calibration is in service either way.
+std::string promoteReport(const std::filesystem::path& state_directory) {
+  namespace report_html = calibration::report_html;
+  const ReportDirectories dirs = reportDirectories(state_directory);
+  try {
+    report_html::removeDirectory(dirs.previous);
+    report_html::swapDirectories(dirs.active, dirs.previous);  // previous is absent: a rename
+    report_html::swapDirectories(dirs.pending, dirs.active);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return {};
+}
+
+// rollback: the previous report and the active one change places (an absent one stays absent
+// under the other name, so a calibration never shows another one's report).
+std::string swapReports(const std::filesystem::path& state_directory) {
+  const ReportDirectories dirs = reportDirectories(state_directory);
+  try {
+    calibration::report_html::swapDirectories(dirs.previous, dirs.active);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return {};
 }
 
 }  // namespace
@@ -63,6 +92,9 @@ Commissioning::Step Commissioning::accept(const PlcRequest& request) {
     warning(std::string("accept: ") + e.what());
     return Stop{ResultCode::kStorageError, e.what()};
   }
+  if (const std::string problem = promoteReport(store_.directory()); !problem.empty()) {
+    warning("accept: the calibration report was not moved into place: " + problem);
+  }
   const std::lock_guard lock(mutex_);
   solved_.reset();
   registers_.source = CalibrationSource::kStateDirectory;
@@ -88,6 +120,9 @@ Commissioning::Step Commissioning::rollback() {
     pick_.setCalibration(before);
     warning(std::string("rollback: ") + e.what());
     return Stop{ResultCode::kStorageError, e.what()};
+  }
+  if (const std::string problem = swapReports(store_.directory()); !problem.empty()) {
+    warning("rollback: the calibration reports were not swapped: " + problem);
   }
   const std::lock_guard lock(mutex_);
   registers_.source = CalibrationSource::kStateDirectory;

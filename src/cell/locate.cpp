@@ -79,6 +79,42 @@ bool detect(const LocateSpec& spec, Located& out) {
   return true;
 }
 
+// PnP and the RMS limit; true when a pose was fitted (out.code says whether it is good enough).
+bool fitPose(const LocateSpec& spec, Located& out) {
+  const auto pnp_start = Clock::now();
+  const vision::PnpResult pnp =
+      vision::estimatePose(*spec.camera, *spec.object_points, out.detection,
+                           vision::featureRadiusMm(*spec.target));
+  out.pnp_ms = msSince(pnp_start);
+  out.code = ResultCode::kPoorDetection;
+  if (!pnp.ok) {
+    out.detail = "pose estimation failed: " + pnp.failure;
+    return false;
+  }
+  out.rms_px = pnp.rms_px;
+  out.camera_T_target = pnp.camera_T_target;
+  if (!(pnp.rms_px <= spec.max_rms_px)) {
+    out.detail = "reprojection RMS " + num(pnp.rms_px, 3) + " px exceeds the limit " +
+                 num(spec.max_rms_px, 3) + " px";
+    return true;
+  }
+  out.code = ResultCode::kSuccess;
+  return true;
+}
+
+// What the records keep of this grab: the points copied (a few hundred bytes), the image shared.
+std::shared_ptr<const vision::FrameView> frameView(const LocateSpec& spec, const Located& out,
+                                                   bool fitted) {
+  auto view = std::make_shared<vision::FrameView>();
+  view->image = out.image;
+  view->detected_points = out.detection.image_points;
+  if (fitted) view->camera_T_target = out.camera_T_target;
+  view->camera = *spec.camera;
+  view->object_points = *spec.object_points;
+  view->axis_length_mm = vision::overlayAxisLengthMm(*spec.target);
+  return view;
+}
+
 }  // namespace
 
 std::string frameProblem(const Frame& frame) {
@@ -93,25 +129,8 @@ std::string frameProblem(const Frame& frame) {
 
 Located grabAndLocate(FrameSource& frames, const LocateSpec& spec) {
   Located out;
-  if (!grabFrame(frames, spec, out) || !detect(spec, out)) return out;
-  const auto pnp_start = Clock::now();
-  const vision::PnpResult pnp =
-      vision::estimatePose(*spec.camera, *spec.object_points, out.detection,
-                           vision::featureRadiusMm(*spec.target));
-  out.pnp_ms = msSince(pnp_start);
-  out.code = ResultCode::kPoorDetection;
-  if (!pnp.ok) {
-    out.detail = "pose estimation failed: " + pnp.failure;
-    return out;
-  }
-  out.rms_px = pnp.rms_px;
-  out.camera_T_target = pnp.camera_T_target;
-  if (!(pnp.rms_px <= spec.max_rms_px)) {
-    out.detail = "reprojection RMS " + num(pnp.rms_px, 3) + " px exceeds the limit " +
-                 num(spec.max_rms_px, 3) + " px";
-    return out;
-  }
-  out.code = ResultCode::kSuccess;
+  const bool fitted = grabFrame(frames, spec, out) && detect(spec, out) && fitPose(spec, out);
+  if (!out.image.empty()) out.view = frameView(spec, out, fitted);
   return out;
 }
 

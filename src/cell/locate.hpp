@@ -4,6 +4,7 @@
 #pragma once
 
 #include <chrono>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "geometry/transform.hpp"
 #include "vision/camera_model.hpp"
 #include "vision/detector.hpp"
+#include "vision/overlay.hpp"
 #include "vision/target.hpp"
 
 namespace pickcell::cell {
@@ -44,6 +46,9 @@ struct Located {
   double grab_ms = 0;
   double detect_ms = 0;
   double pnp_ms = 0;
+  /// The grabbed frame with the detection and the fitted pose (also one over the RMS limit), for
+  /// the cycle records and their overlay; null when no usable frame was grabbed.
+  std::shared_ptr<const vision::FrameView> view;
   bool ok() const { return code == ResultCode::kSuccess; }
 };
 

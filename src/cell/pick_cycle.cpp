@@ -210,6 +210,7 @@ void takeMeasurements(const Located& located, CycleOutcome& out) {
   out.pnp_ms = located.pnp_ms;
   out.result.reprojection_rms_px = located.rms_px;
   out.camera_T_work = located.camera_T_target;
+  out.view = located.view;
 }
 
 const std::vector<Eigen::Vector3d>& PickCycle::objectPoints(const Job& job) const {

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,6 +27,7 @@
 #include "cell/workspace.hpp"
 #include "geometry/transform.hpp"
 #include "vision/camera_model.hpp"
+#include "vision/overlay.hpp"
 #include "vision/target.hpp"
 
 namespace pickcell::cell {
@@ -81,6 +83,10 @@ struct CellCalibration {
   double sigma_mm = 0;
   double sigma_deg = 0;
   std::string file;  ///< where it was read from, for logs
+  /// From the calibration file (calibration::Provenance); empty when the file predates them.
+  std::string created;  ///< UTC, ISO 8601
+  std::string pickcell_version;
+  std::string dataset_hash;
 };
 
 /// Keys named in configuration errors (InputError::key), as in the daemon's YAML: "jobs",
@@ -108,6 +114,9 @@ struct CycleOutcome {
   double grab_ms = 0;
   double detect_ms = 0;
   double pnp_ms = 0;
+  /// What the camera saw and what was found in it (Located::view), for the cycle records; null
+  /// when the request grabbed no usable frame. Shared: handing it on copies no pixels.
+  std::shared_ptr<const vision::FrameView> view;
   /// Set by CellController: false when the result was not written to the registers because the
   /// PLC had started a newer request meanwhile (that one is answered kBusy).
   bool published = false;
@@ -116,7 +125,7 @@ struct CycleOutcome {
 /// An outcome that answers `request`: its ids, command and job echoed, nothing else set yet.
 CycleOutcome answering(const PlcRequest& request);
 
-/// Copies what grabAndLocate() measured (times, RMS, camera_T_work) into an outcome.
+/// Copies what grabAndLocate() measured (times, RMS, camera_T_work, the view) into an outcome.
 void takeMeasurements(const Located& located, CycleOutcome& out);
 
 class PickCycle : public RequestHandler {

@@ -1,6 +1,8 @@
 // The background solve of commissioning: calibrates a capture set on its own thread, the way
 // `pickcell calibrate DIR` does (calibration/pipeline.hpp), and judges the result
-// (calibration/verdict.hpp). The cycle thread keeps serving picks meanwhile.
+// (calibration/verdict.hpp). The cycle thread keeps serving picks meanwhile. A successful solve
+// also writes its calibration report (calibration/report_html.hpp) to the pending report
+// directory; accept makes it the active one, which the status page serves.
 #pragma once
 
 #include <atomic>
@@ -18,6 +20,17 @@
 
 namespace pickcell::cell {
 
+/// The calibration report directories under the state directory: `active` (the accepted
+/// calibration's, served as /calibration/report/), `pending` (the last solve's, until accepted)
+/// and `previous` (the one before the active, for rollback). They move as the calibration files
+/// do (state_store.hpp); an absent one means that calibration has no report.
+struct ReportDirectories {
+  std::filesystem::path active;
+  std::filesystem::path pending;
+  std::filesystem::path previous;
+};
+ReportDirectories reportDirectories(const std::filesystem::path& state_directory);
+
 struct SolveJob {
   std::filesystem::path dataset;  ///< a dataset directory (the capture set)
   calibration::VerdictLimits limits;
@@ -25,6 +38,9 @@ struct SolveJob {
   Eigen::Vector3d box_max{1, 1, 1};
   int threads = 1;
   const std::atomic<bool>* cancel = nullptr;  ///< stops the solve early (verdict failed)
+  /// Where the report of a successful solve goes (replaced); the directory is removed first, so
+  /// it never holds an older solve's report. Empty: no report.
+  std::filesystem::path report_directory;
 };
 
 struct SolveOutcome {
@@ -34,6 +50,9 @@ struct SolveOutcome {
   calibration::DatasetSolve solve;
   calibration::Judgement judgement;
   double seconds = 0;  ///< wall-clock time of the whole job
+  bool report_written = false;
+  std::string report_error;     ///< why the report could not be written; empty otherwise
+  double report_seconds = 0;    ///< of the report alone
 };
 
 class SolveWorker {

@@ -45,6 +45,9 @@ CellCalibration cellCalibration(const calibration::CalibrationRecord& record,
   c.sigma_mm = cov.available ? cov.sigma.head<3>().maxCoeff() : record.camera_sigma_mm;
   c.sigma_deg = cov.available ? cov.sigma.tail<3>().maxCoeff() : record.camera_sigma_deg;
   c.file = file;
+  c.created = record.provenance.created;
+  c.pickcell_version = record.provenance.pickcell_version;
+  c.dataset_hash = record.provenance.dataset_hash;
   return c;
 }
 

@@ -1,4 +1,5 @@
 // pickcell calibrate and pickcell verify.
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -11,6 +12,9 @@
 #include "calibration/dataset.hpp"
 #include "calibration/pipeline.hpp"
 #include "calibration/report.hpp"
+#include "calibration/report_figures.hpp"
+#include "calibration/report_html.hpp"
+#include "calibration/verdict.hpp"
 #include "calibration/verify.hpp"
 #include "io/errors.hpp"
 #include "vision/pnp.hpp"
@@ -130,8 +134,19 @@ std::vector<std::string> exceededLimits(const calibration::ErrorStats& stats,
   return failed;
 }
 
+// What verify says about the calibration file it checks: when, by which pickcell, on which
+// host, from which dataset (unknown for files written before these were recorded).
+io::Document provenanceValue(const calibration::Provenance& p) {
+  const auto text = [](const std::string& v) { return v.empty() ? io::Document() : io::Document(v); };
+  return {{"created", text(p.created)},
+          {"pickcell_version", text(p.pickcell_version)},
+          {"host", text(p.host)},
+          {"dataset_hash", text(p.dataset_hash)}};
+}
+
 int printVerifyReport(calibration::VerifyReport& report, bool json, const Limits& limits,
-                      const Console& console) {
+                      const Console& console,
+                      const std::optional<calibration::Provenance>& provenance = std::nullopt) {
   calibration::finishReport(report);
   const bool checked = report.stats.count > 0;
   const std::vector<std::string> failed =
@@ -144,8 +159,13 @@ int printVerifyReport(calibration::VerifyReport& report, bool json, const Limits
           {"max_rotation_deg", limits.rotation_deg ? io::Document(*limits.rotation_deg) : nullptr},
           {"passed", checked && failed.empty()}};
     }
+    if (provenance) doc["calibration_provenance"] = provenanceValue(*provenance);
     console.out << calibration::report::toJson(doc);
   } else {
+    if (provenance) {
+      console.out << "Calibration " << report.calibration << ": "
+                  << calibration::provenanceText(*provenance) << "\n\n";
+    }
     console.out << calibration::report::verifyTable(report);
   }
   if (!checked) {
@@ -221,7 +241,7 @@ int verifyHoldout(const Dataset& dataset, const std::string& calibration_path, b
     checkSample(cal.camera, points, run.detections[i], cal.mount, cal.robot_T_camera,
                 cal.robot_T_target, vision::featureRadiusMm(dataset.target), report.samples[i]);
   }
-  return printVerifyReport(report, json, limits, console);
+  return printVerifyReport(report, json, limits, console, cal.provenance);
 }
 
 int verifyLeaveOneOut(const Dataset& dataset, IntrinsicsMode mode, bool json, const Limits& limits,
@@ -300,6 +320,60 @@ std::string resultLine(const calibration::CalibrationRecord& r, const fs::path& 
   return line + "; written to " + out_path.string() + "\n";
 }
 
+// calibrate's output: --json, --quiet's one line, or the summary with the provenance.
+void printCalibration(const calibration::CalibrationRecord& record, const fs::path& out_path,
+                      bool json, const Console& console) {
+  if (json) {
+    console.out << calibration::report::toJson(calibration::calibrationFileDocument(record));
+  } else if (console.quiet) {
+    console.out << resultLine(record, out_path);
+  } else {
+    console.out << calibration::report::calibrationSummary(record);
+    console.out << "\n  " << calibration::provenanceText(record.provenance) << "\n";
+    console.out << "\nwritten to " << out_path.string() << "\n";
+  }
+}
+
+std::uintmax_t directoryBytes(const fs::path& directory) {
+  std::uintmax_t bytes = 0;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(directory, ec)) {
+    if (entry.is_regular_file(ec)) bytes += entry.file_size(ec);
+  }
+  return bytes;
+}
+
+// --report DIR: the figures for the solve just written to `out_path`. A failure is reported
+// here (the calibration file is written already, and the message says so): false.
+bool writeCalibrationReport(const fs::path& report_dir, const Dataset& dataset,
+                            const calibration::DatasetSolve& solve, const fs::path& out_path,
+                            const Console& console) {
+  const auto start = std::chrono::steady_clock::now();
+  const auto box =
+      calibration::figures::boardBox(solve.result, solve.samples, vision::objectPoints(dataset.target));
+  const Eigen::Vector3d box_min = box ? box->min : Eigen::Vector3d::Zero();
+  const Eigen::Vector3d box_max = box ? box->max : Eigen::Vector3d::Zero();
+  const calibration::Judgement judgement =
+      calibration::judge(solve.result, solve.samples, {}, box_min, box_max);
+  try {
+    calibration::report_html::writeReport(
+        report_dir, calibration::figures::buildReportData(dataset, solve, judgement, box));
+  } catch (const InputError& e) {
+    console.err << "pickcell: error: " << e.what() << " (the calibration was written to "
+                << out_path.string() << "; only the report is missing)\n";
+    return false;
+  }
+  if (!console.quiet) {
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    console.err << "pickcell: note: report written to " << report_dir.string() << " ("
+                << fixed(static_cast<double>(directoryBytes(report_dir)) / 1024.0, 0) << " kB in "
+                << fixed(seconds, 2) << " s; open " << (report_dir / "index.html").string()
+                << ")\n";
+  }
+  return true;
+}
+
 }  // namespace
 
 int runCalibrate(const ParsedArgs& parsed, const Console& loud_console) {
@@ -308,49 +382,48 @@ int runCalibrate(const ParsedArgs& parsed, const Console& loud_console) {
                         loud_console.quiet || parsed.flag("quiet")};
   const fs::path directory = onePositional(parsed, "DATASET (a dataset directory)");
   const Dataset dataset = calibration::loadDataset(directory);
-  const IntrinsicsMode mode =
-      chooseIntrinsicsMode(parsed.command, dataset, parsed.value("intrinsics"));
+  calibration::DatasetSolve solve;
+  solve.mode = chooseIntrinsicsMode(parsed.command, dataset, parsed.value("intrinsics"));
   const fs::path out_path =
       parsed.value("out") ? fs::path(*parsed.value("out")) : directory / "calibration.yaml";
   checkWritable(out_path);
+  const std::optional<fs::path> report_dir = parsed.value("report");
+  if (report_dir) calibration::report_html::checkReportTarget(*report_dir);
 
   // The detections go beside the calibration file; the dataset's default ones are reused too.
   const fs::path detections_file = calibration::detectionCachePath(out_path);
-  const DetectionRun run = detectWithCache(
+  solve.run = detectWithCache(
       dataset, dataset.camera ? cameraSize(*dataset.camera) : std::nullopt, "camera.yaml",
       {detections_file, datasetDetectionsFile(dataset)}, detections_file, console);
-  listRejected(dataset, run, console.err);
-  std::vector<int> index;
-  const std::vector<calibration::Sample> samples = samplesFrom(dataset, run, &index);
-  if (tooFew(samples.size(), dataset.entries.size(), kMinSamples, "calibration", console.err)) {
+  listRejected(dataset, solve.run, console.err);
+  solve.samples = samplesFrom(dataset, solve.run, &solve.index);
+  if (tooFew(solve.samples.size(), dataset.entries.size(), kMinSamples, "calibration",
+             console.err)) {
     return kExitNoResult;
   }
 
-  const calibration::Options options = solverOptions(dataset, mode, run.size);
-  const calibration::Result result =
-      calibration::calibrate(vision::objectPoints(dataset.target), samples, options);
-  if (result.status != calibration::Status::kSuccess) {
-    reportSolverFailure(result, console.err);
+  solve.options = solverOptions(dataset, solve.mode, solve.run.size);
+  solve.result =
+      calibration::calibrate(vision::objectPoints(dataset.target), solve.samples, solve.options);
+  if (solve.result.status != calibration::Status::kSuccess) {
+    reportSolverFailure(solve.result, console.err);
     return kExitNoResult;
   }
-  if (!result.message.empty() && !console.quiet) {
-    console.err << "pickcell: note: " << result.message << "\n";
+  if (!solve.result.message.empty() && !console.quiet) {
+    console.err << "pickcell: note: " << solve.result.message << "\n";
   }
 
-  const calibration::CalibrationRecord record = makeRecord(dataset, run, index, result, mode);
+  solve.record = makeRecord(dataset, solve.run, solve.index, solve.result, solve.mode);
+  solve.record.provenance = calibration::provenanceNow(dataset);
   // Warnings are not chatter: --quiet prints them too.
-  for (const std::string& warning : calibration::solveWarnings(dataset, record)) {
+  for (const std::string& warning : calibration::solveWarnings(dataset, solve.record)) {
     console.err << "pickcell: warning: " << warning << "\n";
   }
-  calibration::writeCalibrationFile(out_path, record);
-  if (parsed.flag("json")) {
-    console.out << calibration::report::toJson(calibration::report::calibrationDocument(record));
-  } else if (console.quiet) {
-    console.out << resultLine(record, out_path);
-  } else {
-    console.out << calibration::report::calibrationSummary(record);
-    console.out << "\nwritten to " << out_path.string() << "\n";
+  calibration::writeCalibrationFile(out_path, solve.record);
+  if (report_dir && !writeCalibrationReport(*report_dir, dataset, solve, out_path, console)) {
+    return kExitBadInput;
   }
+  printCalibration(solve.record, out_path, parsed.flag("json"), console);
   return kExitOk;
 }
 

@@ -3,6 +3,8 @@
 
 #include "cli/cli.hpp"
 #include "cli/commands.hpp"
+#include "cli/records_command.hpp"
+#include "cli/replay_command.hpp"
 #include "cli/status_command.hpp"
 #include "io/errors.hpp"
 
@@ -15,13 +17,15 @@ struct Command {
   int (*run)(const io::ParsedArgs&, const Console&);
 };
 
-constexpr std::array<Command, 7> kCommands = {{
+constexpr std::array<Command, 9> kCommands = {{
     {"calibrate", calibrateSpec, runCalibrate},
     {"verify", verifySpec, runVerify},
     {"detect", detectSpec, runDetect},
     {"import-visp", importVispSpec, runImportVisp},
     {"plan", planSpec, runPlan},
     {"registers", registersSpec, runRegisters},
+    {"records", recordsSpec, runRecords},
+    {"replay", replaySpec, runReplay},
     {"status", statusSpec, runStatus},
 }};
 

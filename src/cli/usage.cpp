@@ -26,6 +26,8 @@ const CommandSpec& mainSpec() {
        {"import-visp SRC OUT", "convert ViSP's hand-eye example data into a dataset directory"},
        {"plan", "plan the robot poses to record for an eye-to-hand calibration"},
        {"registers", "print the Modbus register map and result codes for the PLC"},
+       {"records DIR", "list the cycle records pickcelld kept in its state directory"},
+       {"replay --config FILE", "run the recorded images again through the configuration now"},
        {"status", "print what a running pickcelld reports (state, counts, cycle times)"},
        {"help [COMMAND]", "print this help, or the help of COMMAND"}},
       {},
@@ -53,6 +55,11 @@ const CommandSpec& calibrateSpec() {
         "estimate from the same images. Default: fixed if camera.yaml says calibrated: true, "
         "refine if calibrated: false, estimate without camera.yaml"},
        {"json", "", "print the result as JSON on stdout instead of the summary table"},
+       {"report", "DIR",
+        "also write the calibration report to DIR: index.html with the figures (per-sample "
+        "errors, residuals over the image, pose coverage, predicted pick error, verdict) and "
+        "the worst samples as PNG overlays; DIR must be new, empty or an earlier report, and "
+        "is replaced as a whole"},
        {"quiet", "",
         "print only warnings, errors and a one-line result: no notes, no progress line, no "
         "summary table (with --json: the JSON only)"}},

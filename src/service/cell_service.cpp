@@ -18,6 +18,35 @@
 namespace pickcell::service {
 namespace {
 
+// Where a calibration came from, for the log: when and by which pickcell it was computed.
+std::string provenanceText(const cell::CellCalibration& c) {
+  if (c.created.empty()) return ", created unknown (the file predates that field)";
+  std::string text = ", created " + c.created;
+  if (!c.pickcell_version.empty()) text += " by pickcell " + c.pickcell_version;
+  if (!c.dataset_hash.empty()) text += ", dataset " + c.dataset_hash;
+  return text;
+}
+
+// The page names record files without ".png" (README "Status page and metrics").
+std::string withoutPng(std::string name) {
+  if (name.size() > 4 && name.compare(name.size() - 4, 4, ".png") == 0) name.resize(name.size() - 4);
+  return name;
+}
+
+RecordsStatus recordsStatus(const CycleRecords& records) {
+  RecordsStatus status;
+  status.dropped = records.dropped();
+  const RecordRing::Recent recent = records.recent();
+  if (recent.last_image != 0) {
+    status.last_image = withoutPng(recordImageName(recent.last_image));
+    status.last_overlay = withoutPng(recordOverlayName(recent.last_image));
+  }
+  for (const std::uint64_t id : recent.last_failures) {
+    status.last_failures.push_back(withoutPng(recordOverlayName(id)));
+  }
+  return status;
+}
+
 std::string fixed(double value, int decimals) {
   char buffer[64];
   std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, value);
@@ -213,8 +242,19 @@ CellService::CellService(const DaemonConfig& config, Logger& log, Notifier& noti
   status_feed_ =
       std::make_unique<StatusFeed>(*bank_, [this] { return server_->stats().clients_now; });
   status_feed_->setCalibration(config_.calibration, "");  // the file records no verdict
-  controller_ =
-      std::make_unique<cell::CellController>(*bank_, *commissioning_, controllerHooks());
+  if (config.records.enabled) {
+    RecordsOptions records_options;
+    records_options.directory = config.state_directory / "records";
+    records_options.pose_convention = config.modbus.pose_convention;
+    records_ = std::make_unique<CycleRecords>(config.records, std::move(records_options), log_);
+    status_feed_->setRecordsSource([records = records_.get()] { return recordsStatus(*records); });
+  }
+  cell::ControllerOptions controller_options;
+  // The file camera's constructor has checked its images; a start-up grab would use the first
+  // one up, and a replay over a directory would silently skip it.
+  controller_options.probe_camera_at_start = config.camera.driver != camera::DriverKind::kFile;
+  controller_ = std::make_unique<cell::CellController>(*bank_, *commissioning_, controllerHooks(),
+                                                       controller_options);
   http_ = openStatusServer(statusServerSettings(config_), *status_feed_, log_);
   calibration_watch_.watch(activeCalibrationFile());
 }
@@ -246,7 +286,7 @@ void CellService::logStartState() {
   } else {
     const bool accepted = config_.calibration_source == cell::CalibrationSource::kStateDirectory;
     log_.notice(std::string(accepted ? "accepted calibration " : "calibration ") +
-                config_.calibration_file->string());
+                config_.calibration_file->string() + provenanceText(*config_.calibration));
   }
   for (const std::uint16_t job : config_.taught_jobs) {
     log_.notice("job " + std::to_string(job) + ": taught grasp from " +
@@ -314,14 +354,20 @@ std::string CellService::statusLine() const {
          std::to_string(stats.clients_now) + " (" + std::to_string(stats.connections_accepted) +
          " accepted, " + std::to_string(stats.evicted) + " replaced), " +
          std::to_string(stats.requests) + " Modbus requests (" +
-         std::to_string(stats.exceptions) + " exceptions)";
+         std::to_string(stats.exceptions) + " exceptions)" +
+         (records_ ? ", records " + std::to_string(records_->written()) + " written, " +
+                         std::to_string(records_->dropped()) + " dropped, " +
+                         std::to_string(records_->failed()) + " not written, " +
+                         std::to_string(records_->imagesSkipped()) + " without their images"
+                   : std::string(", records off"));
 }
 
 void CellService::onCycleDone(const cell::CycleOutcome& outcome) {
   const bool ok = outcome.result.code == cell::ResultCode::kSuccess;
-  log_.log(ok ? LogLevel::kInfo : LogLevel::kWarning,
-           describeOutcome(outcome, config_.modbus.pose_convention));
+  log_.cycle(cycleLogFields(outcome), ok ? LogLevel::kInfo : LogLevel::kWarning,
+             describeOutcome(outcome, config_.modbus.pose_convention));
   logSimulatedTruth(outcome, ok);
+  record(outcome);
   status_feed_->onCycleDone(outcome, cycle_->config().calibration,
                             commissioning_->registers().verdict);
   // accept and rollback write the active calibration file themselves (storage_error: perhaps
@@ -332,6 +378,22 @@ void CellService::onCycleDone(const cell::CycleOutcome& outcome) {
       (code == cell::ResultCode::kSuccess || code == cell::ResultCode::kStorageError)) {
     calibration_watch_.watch(activeCalibrationFile());
   }
+}
+
+// Hands the outcome to the records writer: plain values and the shared frame, never a wait for
+// the disk (a full queue drops the record and counts it).
+void CellService::record(const cell::CycleOutcome& outcome) {
+  if (!records_) return;
+  RecordInput input;
+  input.outcome = outcome;
+  input.view = outcome.view;
+  input.time = std::chrono::system_clock::now();
+  // The cycle thread is the one that changes the calibration (accept, rollback, a reload), and
+  // cycle_done runs on it: no lock needed.
+  if (const auto& calibration = cycle_->config().calibration) {
+    input.calibration_id = calibrationId(*calibration);
+  }
+  records_->submit(std::move(input));
 }
 
 std::filesystem::path CellService::activeCalibrationFile() const {

@@ -15,6 +15,7 @@
 #include <optional>
 #include <string>
 
+#include "service/cycle_records.hpp"
 #include "service/daemon_config.hpp"
 #include "service/logging.hpp"
 #include "service/notify.hpp"
@@ -118,6 +119,8 @@ class CellService {
   std::string statusLine() const;
   cell::RegisterBank& bank() { return *bank_; }
   cell::Commissioning& commissioning() { return *commissioning_; }
+  /// The cycle records writer (dropped(): records_dropped); null when records.enabled is false.
+  const CycleRecords* records() const { return records_.get(); }
   /// What the status page shows (README "Status page and metrics").
   StatusFeed& statusFeed() { return *status_feed_; }
   /// The status server's port; 0 when http.port is 0 or the port could not be had.
@@ -132,6 +135,7 @@ class CellService {
   void takeLiveKeys(const DaemonConfig& fresh);
   std::filesystem::path activeCalibrationFile() const;
   void logSimulatedTruth(const cell::CycleOutcome& outcome, bool ok);
+  void record(const cell::CycleOutcome& outcome);
   void logStartState();
   cell::ControllerHooks controllerHooks();
 
@@ -147,6 +151,8 @@ class CellService {
   std::unique_ptr<cell::PickCycle> cycle_;
   std::unique_ptr<cell::StateStore> store_;
   std::unique_ptr<cell::Commissioning> commissioning_;  // the controller's request handler
+  // Before the controller: its cycle thread submits records until it is stopped and destroyed.
+  std::unique_ptr<CycleRecords> records_;
   std::unique_ptr<cell::CellController> controller_;
   bool stopped_ = false;
   std::mutex reload_mutex_;

@@ -205,6 +205,19 @@ void RecordRing::stripOldSuccesses() {
   }
 }
 
+RecordRing::Recent RecordRing::recent(std::size_t max_failures) const {
+  Recent recent;
+  for (auto it = entries_.rbegin(); it != entries_.rend(); ++it) {
+    if (!it->images) continue;
+    if (recent.last_image == 0) recent.last_image = it->id;
+    if (!it->success && recent.last_failures.size() < max_failures) {
+      recent.last_failures.push_back(it->id);
+    }
+    if (recent.last_failures.size() >= max_failures) break;
+  }
+  return recent;
+}
+
 std::uint64_t RecordRing::add(io::Document document, bool success, const std::string& image_png,
                               const std::string& overlay_png) {
   if (!loaded_) load();

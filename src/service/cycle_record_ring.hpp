@@ -64,6 +64,13 @@ class RecordRing {
   /// What could not be cleaned up (files that would not go) since the last call, for the log.
   std::vector<std::string> takeProblems();
 
+  /// The newest records that still have their images, for the status page.
+  struct Recent {
+    std::uint64_t last_image = 0;             ///< newest record with images; 0: none
+    std::vector<std::uint64_t> last_failures;  ///< newest first, failures with images
+  };
+  Recent recent(std::size_t max_failures) const;
+
  private:
   struct Entry {
     std::uint64_t id = 0;

@@ -200,6 +200,10 @@ void CycleRecords::workerLoop() {
   lowerThisThreadsPriority();
   try {
     ring_.load();
+    {
+      const std::lock_guard<std::mutex> lock(recent_mutex_);
+      recent_ = ring_.recent(kRecentFailures);
+    }
     log_.info("records: " + std::to_string(ring_.count()) + " in " + ring_.directory().string() +
               ", next id " + std::to_string(ring_.nextId()));
   } catch (const std::exception& e) {
@@ -248,6 +252,10 @@ void CycleRecords::writeRecord(const Queued& queued) {
   try {
     ring_.add(std::move(doc), success, image_png, overlay_png);
     written_.fetch_add(1);
+    {
+      const std::lock_guard<std::mutex> lock(recent_mutex_);
+      recent_ = ring_.recent(kRecentFailures);
+    }
     if (failing_) {
       log_.notice("records: writing again" + (failed_since_ > 0
                                                   ? " after " + std::to_string(failed_since_) +
@@ -262,6 +270,11 @@ void CycleRecords::writeRecord(const Queued& queued) {
     reportFailure(e.what());
   }
   reportProblems();
+}
+
+RecordRing::Recent CycleRecords::recent() const {
+  const std::lock_guard<std::mutex> lock(recent_mutex_);
+  return recent_;
 }
 
 void CycleRecords::reportFailure(const std::string& what) {

@@ -87,6 +87,10 @@ class CycleRecords {
   std::uint64_t written() const { return written_.load(); }
   std::uint64_t failed() const { return failed_.load(); }  ///< lost to write errors
   const std::filesystem::path& directory() const { return options_.directory; }
+  /// The newest records with images (the last kRecentFailures failures), as of the last write;
+  /// any thread.
+  static constexpr std::size_t kRecentFailures = 8;
+  RecordRing::Recent recent() const;
 
  private:
   void workerLoop();
@@ -106,6 +110,9 @@ class CycleRecords {
   RecordRing ring_;       // the worker's only
   bool failing_ = false;  // the worker's: a write error was logged and none succeeded since
   std::uint64_t failed_since_ = 0;
+
+  mutable std::mutex recent_mutex_;
+  RecordRing::Recent recent_;  // the worker's copy of ring_.recent(), for other threads
 
   std::atomic<std::uint64_t> dropped_{0};
   std::atomic<std::uint64_t> images_skipped_{0};

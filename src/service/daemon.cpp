@@ -69,7 +69,9 @@ std::optional<Args> parseArgs(const std::vector<std::string>& argv, const std::s
     if (!parsed.value("config")) throw io::UsageError(parsed.command, "--config FILE is required");
     return Args{*parsed.value("config"), parsed.flag("check")};
   } catch (const io::UsageError& e) {
-    std::cerr << priorityPrefix(LogLevel::kError) << io::usageErrorText(e);
+    // The journal reads the priority from the prefix; a terminal would show it as text.
+    std::cerr << (stderrIsJournal() ? priorityPrefix(LogLevel::kError) : std::string())
+              << io::usageErrorText(e);
     *exit_code = kDaemonExitConfig;
     return std::nullopt;
   }
@@ -163,7 +165,7 @@ int runDaemon(const std::vector<std::string>& argv, const std::string& version) 
   const auto args = parseArgs(argv, version, &exit_code);
   if (!args) return exit_code;
 
-  Logger log(std::cerr);
+  Logger log(std::cerr, LogLevel::kInfo, stderrLogOutput());
   Notifier notifier;
   DaemonConfig config;
   try {

@@ -11,6 +11,7 @@
 #include "calibration/calibration_file.hpp"
 #include "cell/state_store.hpp"
 #include "service/commissioning_config.hpp"
+#include "service/records_config.hpp"
 #include "cell/pick_chain.hpp"
 #include "cell/workspace.hpp"
 #include "io/errors.hpp"
@@ -192,7 +193,7 @@ std::map<std::string, std::string> restartKeyText(const YAML::Node& root) {
   const auto keep = [&text](const std::string& key, const YAML::Node& node) {
     if (node.IsDefined()) text[key] = YAML::Dump(node);
   };
-  for (const char* section : {"camera", "modbus", "http", "commissioning"}) {
+  for (const char* section : {"camera", "modbus", "http", "commissioning", "records"}) {
     const YAML::Node node = root[section];
     if (!node.IsDefined()) continue;  // (Type() throws on an undefined node)
     if (!node.IsMap()) {
@@ -271,7 +272,7 @@ DaemonConfig parseDaemonConfig(const YAML::Node& root, const std::string& file,
                                const fs::path& base_dir) {
   const MapReader map(root, file, "");
   map.allowOnly({"camera", "calibration", "modbus", "http", "jobs", "workspace", "cycle", "log",
-                 "state_directory", "commissioning"});
+                 "state_directory", "commissioning", "records"});
   DaemonConfig config;
   config.file = file;
   config.restart_keys = restartKeyText(root);
@@ -313,6 +314,7 @@ DaemonConfig parseDaemonConfig(const YAML::Node& root, const std::string& file,
   if (map.has("workspace")) config.workspace = parseWorkspace(map.map("workspace"));
   if (map.has("cycle")) config.cycle = parseCycle(map.map("cycle"));
   if (map.has("log")) config.log_level = parseLog(map.map("log"));
+  if (map.has("records")) config.records = parseRecordsConfig(map.get("records"), file, "records");
   const auto [width, height] = configuredImageSize(config.camera);
   if (map.has("commissioning")) {
     config.commissioning =

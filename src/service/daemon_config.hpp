@@ -26,6 +26,7 @@
 #include "geometry/pose_convention.hpp"
 #include "geometry/transform.hpp"
 #include "modbus/modbus_server.hpp"
+#include "service/records_config.hpp"
 
 namespace YAML {
 class Node;
@@ -80,7 +81,7 @@ struct DaemonConfig {
   std::optional<cell::CellCalibration> calibration;  ///< read from calibration_file
   cell::CalibrationSource calibration_source = cell::CalibrationSource::kNone;
   /// `state_directory:` where commissioning keeps its files (the unit's StateDirectory); relative
-  /// to the configuration file's directory. Nothing is written there without commissioning.
+  /// to the configuration file's directory. Commissioning and the cycle records write there.
   std::filesystem::path state_directory = "/var/lib/pickcell";
   /// `commissioning:` the board on the flange, the lens, limits, the pose plan; absent: the
   /// commissioning commands answer not_configured (accept, rollback and teach_grasp still work).
@@ -93,6 +94,8 @@ struct DaemonConfig {
   cell::Workspace workspace;    ///< `workspace:`
   CycleSettings cycle;
   LogLevel log_level = LogLevel::kInfo;  ///< `log.level`: error|warning|notice|info|debug
+  /// `records:` the cycle records ring under state_directory/records (cycle_records.hpp).
+  RecordsConfig records;
   /// `camera.sim.base_T_camera` when the sim camera is given in the base frame: where the
   /// simulated camera really is (the scene's truth, for the simulated PLC and the tests).
   std::optional<geometry::Transform> sim_base_T_camera;

@@ -3,6 +3,7 @@
 #include <utility>
 
 #include "calibration/verdict.hpp"
+#include "cell/solve_worker.hpp"
 
 namespace pickcell::service {
 namespace {
@@ -15,6 +16,7 @@ CalibrationStatus calibrationStatus(const std::optional<cell::CellCalibration>& 
   status.sigma_mm = calibration->sigma_mm;
   status.sigma_deg = calibration->sigma_deg;
   status.file = calibration->file;
+  status.created = calibration->created;  // empty (null on the page) for files without it
   status.verdict = verdict;
   return status;
 }
@@ -79,7 +81,8 @@ void StatusFeed::reloadCalibration(const std::optional<cell::CellCalibration>& c
   CalibrationStatus status = calibrationStatus(calibration, "");
   const std::lock_guard lock(mutex_);
   if (status.active && calibration_.active && status.file == calibration_.file &&
-      status.sigma_mm == calibration_.sigma_mm && status.sigma_deg == calibration_.sigma_deg) {
+      status.created == calibration_.created && status.sigma_mm == calibration_.sigma_mm &&
+      status.sigma_deg == calibration_.sigma_deg) {
     status.verdict = calibration_.verdict;
   }
   calibration_ = std::move(status);
@@ -133,7 +136,8 @@ std::unique_ptr<HttpStatusServer> openStatusServer(const StatusServerSettings& s
   options.allowed_clients = settings.allowed_clients;
   if (!settings.state_directory.empty()) {
     options.records_directory = settings.state_directory / "records";
-    options.report_directory = settings.state_directory / "calibration-report";
+    // Commissioning's accept puts the accepted calibration's report there (solve_worker.hpp).
+    options.report_directory = cell::reportDirectories(settings.state_directory).active;
   }
   try {
     return std::make_unique<HttpStatusServer>(std::move(options),

@@ -159,6 +159,8 @@ TEST_F(CellControllerTest, SuccessSetpointFromTheRegistersMatchesTruth) {
   EXPECT_EQ(plc.read(reg::kActiveRequestId), id);
   EXPECT_EQ(plc.read(reg::kFaultCode), 0);
 
+  // The hook runs after the answer is visible to the PLC, so wait for it rather than race it.
+  ASSERT_TRUE(waitUntil([&] { return !recorder.outcomeCopy().empty(); }, kAnswerTimeout));
   const auto outcomes = recorder.outcomeCopy();
   ASSERT_EQ(outcomes.size(), 1u);
   EXPECT_TRUE(outcomes[0].published);
@@ -237,7 +239,8 @@ TEST_F(CellControllerTest, RequestWhileBusyIsAnsweredBusyAndTheOldResultNeverSho
   EXPECT_EQ(Plc::code(*answer), ResultCode::kBusy);
   EXPECT_TRUE(waitUntil([&] { return plc.state() == CellState::kReady; }, kAnswerTimeout));
 
-  // The log hook saw the superseded cycle and the busy answer.
+  // The log hook saw the superseded cycle and the busy answer (it runs after the publish).
+  ASSERT_TRUE(waitUntil([&] { return recorder.outcomeCopy().size() >= 2; }, kAnswerTimeout));
   const auto outcomes = recorder.outcomeCopy();
   ASSERT_EQ(outcomes.size(), 2u);
   EXPECT_EQ(outcomes[0].result.response_id, first);

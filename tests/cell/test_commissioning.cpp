@@ -140,7 +140,11 @@ class SimCell : public FrameSource {
 // A configured calibration 3.7 mm and 0.2 deg off the truth.
 CellCalibration offCalibration() {
   const Transform error = makeTransform(geometry::rotY(degToRad(0.2)), {3, -2, 1});
-  return {kLens, kBaseTCamera * error, std::nullopt, 0, 0, "configured.yaml"};
+  CellCalibration calibration;
+  calibration.camera = kLens;
+  calibration.base_T_camera = kBaseTCamera * error;
+  calibration.file = "configured.yaml";
+  return calibration;
 }
 
 PickCycleConfig cycleConfig(std::optional<CellCalibration> calibration) {

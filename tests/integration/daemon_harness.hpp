@@ -440,9 +440,15 @@ inline std::map<std::string, std::string> snapshotFiles(const fs::path& root) {
   std::map<std::string, std::string> files;
   std::error_code ec;
   if (!fs::exists(root, ec)) return files;
-  for (const auto& entry : fs::recursive_directory_iterator(root)) {
-    if (entry.is_regular_file()) {
-      files[fs::relative(entry.path(), root).string()] = readText(entry.path());
+  // records/ is the cycle log, written by its own thread for every answer: not state.
+  for (auto it = fs::recursive_directory_iterator(root); it != fs::recursive_directory_iterator();
+       ++it) {
+    if (it.depth() == 0 && it->path().filename() == "records") {
+      it.disable_recursion_pending();
+      continue;
+    }
+    if (it->is_regular_file()) {
+      files[fs::relative(it->path(), root).string()] = readText(it->path());
     }
   }
   return files;

@@ -69,6 +69,19 @@ int occurrences(const std::string& log, const std::string& text) {
   return n;
 }
 
+// Events of one kind: their own lines plus the counts in the connection log's summaries
+// ("... (12 connected, 5 evicted, 3 closed frame_timeout) from 1 address: ..."), since a storm
+// from one address is logged as a summary after its first lines.
+int eventCount(const std::string& log, const std::string& line_text, const std::string& kind) {
+  int n = occurrences(log, line_text);
+  const std::regex counted("(\\d+) " + kind + "[,)]");
+  for (auto it = std::sregex_iterator(log.begin(), log.end(), counted);
+       it != std::sregex_iterator(); ++it) {
+    n += std::stoi((*it)[1]);
+  }
+  return n;
+}
+
 /// True once the server has closed (or reset) the connection.
 bool closedByServer(int fd) {
   pollfd p{fd, POLLIN, 0};
@@ -416,12 +429,23 @@ class Attack : public ::testing::Test {
     }
   }
 
+  // eventCount() once it is above 0, or 0 after 11 s (a summary comes within one 10 s window).
+  int countWithin11s(const std::string& line_text, const std::string& kind) {
+    const auto end = Clock::now() + milliseconds(11000);
+    int n = eventCount(daemon->log(), line_text, kind);
+    while (n == 0 && Clock::now() < end) {
+      std::this_thread::sleep_for(milliseconds(100));
+      n = eventCount(daemon->log(), line_text, kind);
+    }
+    return n;
+  }
+
   // (a) Idle connections hold every other slot and take back any slot that is freed.
   void idleClientsHoldTheSlots() {
     const SlotHolders idle(port, kMaxClients + 2, std::nullopt);
     std::this_thread::sleep_for(milliseconds(1200));
     expectGetsIn("idle slot holders", 2);
-    const int evicted = occurrences(daemon->log(), "no request for the longest time, slot given");
+    const int evicted = countWithin11s("no request for the longest time, slot given", "evicted");
     std::printf("attack: idle: %d connections opened, %d idle ones evicted for newcomers\n",
                 idle.connects(), evicted);
     EXPECT_GT(evicted, 0) << daemon->log();
@@ -433,7 +457,8 @@ class Attack : public ::testing::Test {
     std::this_thread::sleep_for(milliseconds(1200));
     expectGetsIn("trickling slot holders", 2);
     EXPECT_EQ(trickle.framesCompleted(), 0) << "a trickled frame outlived frame_timeout";
-    EXPECT_GT(occurrences(daemon->log(), "request not completed within frame_timeout"), 0);
+    EXPECT_GT(countWithin11s("request not completed within frame_timeout", "closed frame_timeout"), 0)
+        << daemon->log();
     std::printf(
         "attack: trickle: a partial frame was closed %.0f ms after its first byte at most\n",
         trickle.longestFrameMs());

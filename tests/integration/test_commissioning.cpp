@@ -84,10 +84,16 @@ TEST(Commissioning, FullCommissioningIsWithinTheTruth) {
   EXPECT_LT(num(c, "predicted_mm"), 0.5);
   EXPECT_EQ(num(c, "source"), 1) << "a solve activates nothing";
   EXPECT_FALSE(fs::exists(state / "calibration.yaml"));
+  // The solve's report waits beside the state; accept puts it into service with the calibration.
+  EXPECT_TRUE(fs::exists(state / "calibration-report.pending" / "index.html")) << daemon.log();
+  EXPECT_FALSE(fs::exists(state / "calibration-report"));
 
   const Fields accept = plc.request(kAccept, 0);
   ASSERT_EQ(code(accept), 0) << describe(accept) << daemon.log();
   EXPECT_EQ(num(plc.comm(), "source"), 2);
+  EXPECT_FALSE(fs::exists(state / "calibration-report.pending"));
+  const std::string report = readText(state / "calibration-report" / "index.html");
+  EXPECT_NE(report.find("<svg"), std::string::npos) << "no figure in the accepted report";
 
   const calibration::CalibrationRecord record =
       calibration::readCalibrationFile(state / "calibration.yaml");
@@ -134,7 +140,7 @@ TEST(Commissioning, FullCommissioningIsWithinTheTruth) {
   const std::string log = daemon.log();
   EXPECT_NE(log.find("solve done"), std::string::npos) << log;
   EXPECT_NE(log.find("accepted calibration"), std::string::npos) << log;
-  EXPECT_EQ(log.find("<3>"), std::string::npos) << "an error was logged:\n" << log;
+  EXPECT_EQ(log.find("Z error "), std::string::npos) << "an error was logged:\n" << log;
 }
 
 //

@@ -278,7 +278,7 @@ TEST_F(Reload, KeysThatNeedARestartAreNamedAndKeepTheirRunningValue) {
   EXPECT_FALSE(elsewhere.connect());
   // log.level notice: the info line of each request is gone now, the warning stays.
   std::this_thread::sleep_for(milliseconds(200));
-  EXPECT_EQ(daemon->log().find("<6>request", log.size()), std::string::npos) << daemon->log();
+  EXPECT_EQ(daemon->log().find("Z info request", log.size()), std::string::npos) << daemon->log();
 }
 
 // The next pose the commissioning plan suggests (next_pose_*), or nullopt.

@@ -126,8 +126,8 @@ TEST(Service, SimCellAnswersTheTruthAndKeepsTheHandshakeRules) {
   daemon.signal(SIGTERM);
   EXPECT_EQ(daemon.wait(milliseconds(10000)), 0) << daemon.log();
   const std::string log = daemon.log();
-  EXPECT_NE(log.find("<6>request"), std::string::npos) << log;
-  EXPECT_NE(log.find("<5>pickcelld stopped"), std::string::npos) << log;
+  EXPECT_NE(log.find("Z info request"), std::string::npos) << log;
+  EXPECT_NE(log.find("Z notice pickcelld stopped"), std::string::npos) << log;
 }
 
 TEST(Service, IndependentPymodbusClient) {
@@ -242,7 +242,7 @@ TEST(Service, FileCameraAnswersTheTruthAndRecoversFromALostCamera) {
   daemon.signal(SIGTERM);
   EXPECT_EQ(daemon.wait(milliseconds(10000)), 0);
   const std::string log = daemon.log();
-  EXPECT_NE(log.find("<4>status: fault: camera_fault"), std::string::npos) << log;
+  EXPECT_NE(log.find("Z warning status: fault: camera_fault"), std::string::npos) << log;
 }
 
 struct StartupCase {
@@ -264,7 +264,7 @@ TEST_P(StartupError, ExitsWithTheCodeAndNamesTheProblem) {
   EXPECT_EQ(daemon.wait(milliseconds(20000)), c.exit_code) << daemon.log();
   const std::string log = daemon.log();
   EXPECT_NE(log.find(c.message), std::string::npos) << log;
-  EXPECT_NE(log.find("<3>"), std::string::npos) << log;
+  EXPECT_NE(log.find("Z error "), std::string::npos) << log;
   // It never listened.
   Plc plc(port);
   EXPECT_FALSE(plc.connect());
@@ -320,7 +320,7 @@ TEST(Service, PortInUseIsARuntimeFailure) {
   const fs::path config_file = copyShippedSimCell(dir.path(), ntohs(addr.sin_port));
   Process daemon(daemonArgs(config_file), dir / "daemon.log");
   EXPECT_EQ(daemon.wait(milliseconds(20000)), 1) << daemon.log();
-  EXPECT_NE(daemon.log().find("<3>Modbus server"), std::string::npos) << daemon.log();
+  EXPECT_NE(daemon.log().find("Z error Modbus server"), std::string::npos) << daemon.log();
   ::close(fd);
 }
 

@@ -38,9 +38,11 @@ TEST(Systemd, UnitFilePassesSystemdAnalyzeVerify) {
   // And it does catch a broken unit (the check can fail).
   writeText(dir / "broken.service",
             std::regex_replace(unit, std::regex("Type=notify"), "Type=notify\nWatchdgSec=3"));
-  std::system(("systemd-analyze verify --man=no " + (dir / "broken.service").string() + " > " +
-               (dir / "broken.log").string() + " 2>&1")
-                  .c_str());
+  // It fails on the broken unit; what it says is what counts here.
+  [[maybe_unused]] const int verify_status =
+      std::system(("systemd-analyze verify --man=no " + (dir / "broken.service").string() + " > " +
+                   (dir / "broken.log").string() + " 2>&1")
+                      .c_str());
   EXPECT_NE(readText(dir / "broken.log").find("Unknown key"), std::string::npos);
 }
 
@@ -61,9 +63,10 @@ TEST(Systemd, UnitRetriesForeverAndKeepsStateInItsStateDirectory) {
 // when this systemd-analyze cannot compute it (older than systemd 250, no --offline).
 std::optional<double> exposureOf(const fs::path& unit_file, const fs::path& log) {
   // It exits non-zero above its own threshold; the number printed is what counts here.
-  (void)std::system(("systemd-analyze security --offline=yes " + unit_file.string() + " > " +
-                     log.string() + " 2>&1")
-                        .c_str());
+  [[maybe_unused]] const int status = std::system(
+      ("systemd-analyze security --offline=yes " + unit_file.string() + " > " + log.string() +
+       " 2>&1")
+          .c_str());
   std::smatch match;
   const std::string output = readText(log);
   if (!std::regex_search(output, match,

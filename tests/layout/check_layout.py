@@ -28,7 +28,9 @@ BELOW = {
     "modbus": {"geometry", "io", "vision", "calibration", "cell"},
     "camera": {"geometry", "io", "vision", "sim"},
     "service": {"geometry", "io", "vision", "sim", "calibration", "cell", "camera", "modbus"},
-    "cli": {"geometry", "io", "vision", "sim", "calibration", "cell"},
+    # replay and records read pickcelld's configuration and records with the service's code; the
+    # devices stay out of reach (no camera/ or modbus/ include).
+    "cli": {"geometry", "io", "vision", "sim", "calibration", "cell", "service"},
     "app": {"geometry", "io", "vision", "sim", "calibration", "cell", "camera", "modbus",
             "service", "cli"},
 }

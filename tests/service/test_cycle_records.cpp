@@ -21,6 +21,9 @@
 #include "io/errors.hpp"
 #include "service/cycle_records.hpp"
 #include "service/logging.hpp"
+#include "service/daemon_config.hpp"
+#include "support/daemon_configs.hpp"
+#include "support/run_pickcell.hpp"
 #include "support/temp_dir.hpp"
 #include "support/test_scenes.hpp"
 #include "vision/target.hpp"
@@ -383,7 +386,7 @@ TEST(CycleRecords, AFullDiskIsLoggedOnceAndNothingStops) {
   EXPECT_TRUE(idsIn(dir.path()).empty());
   std::string text = log_text.str();
   EXPECT_EQ(countOf(text, "No space left on device"), 1u) << text;
-  EXPECT_EQ(countOf(text, "<4>records:"), 1u) << text;
+  EXPECT_EQ(countOf(text, "Z warning records:"), 1u) << text;
 
   // Space again: the next record is written (id 1: the lost ones took none), and the log says so.
   disk.full = false;
@@ -414,7 +417,7 @@ TEST(CycleRecords, ARecordsDirectoryThatCannotBeMadeIsAWriteErrorNotAStop) {
     records.flush();
   }
   EXPECT_EQ(records.failed(), 3u);
-  EXPECT_EQ(countOf(log_text.str(), "<4>records:"), 1u) << log_text.str();
+  EXPECT_EQ(countOf(log_text.str(), "Z warning records:"), 1u) << log_text.str();
   // Once the way is clear, the same instance writes again.
   fs::remove(dir / "records");
   ASSERT_TRUE(records.submit(record(4, cell::ResultCode::kCameraFault)));
@@ -508,6 +511,70 @@ TEST(RecordsConfig, CalibrationIdFollowsTheNumbers) {
   EXPECT_EQ(calibrationId(a).size(), 12u);
   b.base_T_camera.translation().x() += 0.001;
   EXPECT_NE(calibrationId(a), calibrationId(b));
+}
+
+// With the integration patch applied: the command line reads what the writer wrote.
+TEST(CycleRecords, PickcellRecordsListsWhatTheWriterWrote) {
+  TempDir state;
+  std::ostringstream log_text;
+  Logger log(log_text);
+  {
+    CycleRecords records(limits(10, 10, 1), at(state / "records"), log);
+    for (const auto& [request, code] :
+         {std::pair{1, cell::ResultCode::kTargetNotFound}, std::pair{2, cell::ResultCode::kSuccess},
+          std::pair{3, cell::ResultCode::kSuccess}}) {
+      records.submit(record(static_cast<std::uint16_t>(request), code));
+      records.flush();
+    }
+  }
+  const testing::RunResult listed =
+      testing::runPickcell({"records", state.path().string(), "--json"});
+  ASSERT_EQ(listed.exit_code, 0) << listed.err;
+  const json array = json::parse(listed.out);
+  ASSERT_EQ(array.size(), 3u) << listed.out;
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(array[i], readJson(state / "records" / recordJsonName(i + 1))) << i;
+  }
+  const testing::RunResult failures =
+      testing::runPickcell({"records", state.path().string(), "--failures"});
+  ASSERT_EQ(failures.exit_code, 0) << failures.err;
+  EXPECT_EQ(countOf(failures.out, "\n"), 2u) << failures.out;  // the header and record 1
+  EXPECT_NE(failures.out.find("target_not_found"), std::string::npos) << failures.out;
+  const testing::RunResult all = testing::runPickcell({"records", state.path().string()});
+  // Record 2 lost its image to keep_successes 1; record 3 has it. Columns: id time result job
+  // total_ms image setpoint...
+  std::istringstream lines(all.out);
+  std::vector<std::vector<std::string>> rows;
+  for (std::string line; std::getline(lines, line);) {
+    std::istringstream words(line);
+    rows.emplace_back();
+    for (std::string word; words >> word;) rows.back().push_back(word);
+  }
+  ASSERT_EQ(rows.size(), 4u) << all.out;
+  ASSERT_GE(rows[2].size(), 7u) << all.out;
+  EXPECT_EQ(rows[2][0], "2");
+  EXPECT_EQ(rows[2][5], "no");
+  EXPECT_EQ(rows[3][0], "3");
+  EXPECT_EQ(rows[3][5], "yes");
+  EXPECT_EQ(rows[3][6], "x=400.000");
+}
+
+// With the integration patch applied: `records:` in pickcelld.yaml.
+TEST(RecordsConfig, ComesFromTheDaemonConfiguration) {
+  const std::string base = testing::minimalDaemonConfig() + "state_directory: state\n";
+  const DaemonConfig defaults = parseDaemonConfig(YAML::Load(base), "pickcelld.yaml", "/tmp");
+  EXPECT_TRUE(defaults.records.enabled);
+  EXPECT_EQ(defaults.records.max_count, 1000);
+  const DaemonConfig set = parseDaemonConfig(
+      YAML::Load(base + "records: {max_count: 7, keep_successes: 2}\n"), "pickcelld.yaml", "/tmp");
+  EXPECT_EQ(set.records.max_count, 7);
+  EXPECT_EQ(set.records.keep_successes, 2);
+  try {
+    parseDaemonConfig(YAML::Load(base + "records: {max_cont: 7}\n"), "pickcelld.yaml", "/tmp");
+    ADD_FAILURE() << "accepted records.max_cont";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.key(), "records.max_cont") << e.what();
+  }
 }
 
 }  // namespace

@@ -1,0 +1,211 @@
+// The report directory on disk (report_html.hpp): the overlays, the atomic write, the swaps the
+// daemon makes on accept and rollback.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <stdio.h>  // renameat2 (glibc >= 2.28)
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "calibration/report_html.hpp"
+#include "io/atomic_file.hpp"
+#include "io/errors.hpp"
+#include "vision/image_io.hpp"
+#include "vision/overlay.hpp"
+
+namespace pickcell::calibration::report_html {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Overlays wider than this are scaled down: the page stays small and a phone shows them whole.
+constexpr int kMaxOverlayWidth = 960;
+constexpr const char* kGeneratorMark = "<meta name=\"generator\" content=\"pickcell calibration";
+
+std::string systemError(int error) {
+  return std::strerror(error);
+}
+
+void fsyncDirectory(const fs::path& directory) {
+  const int fd = ::open(directory.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;  // best effort: the rename itself has happened
+  static_cast<void>(::fsync(fd));
+  ::close(fd);
+}
+
+fs::path parentOf(const fs::path& directory) {
+  const fs::path absolute = fs::absolute(directory).lexically_normal();
+  const fs::path clean = absolute.has_filename() ? absolute : absolute.parent_path();
+  return clean.parent_path();
+}
+
+fs::path cleanPath(const fs::path& directory) {
+  const fs::path absolute = fs::absolute(directory).lexically_normal();
+  return absolute.has_filename() ? absolute : absolute.parent_path();
+}
+
+// Temporary directories a writer that died left beside `target` (".<name>.tmp-XXXXXX").
+void removeStaleTemporaries(const fs::path& target) {
+  const std::string prefix = "." + target.filename().string() + ".tmp-";
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(target.parent_path(), ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) == 0 && name.size() == prefix.size() + 6) {
+      fs::remove_all(entry.path(), ec);
+    }
+  }
+}
+
+fs::path makeTemporaryDirectory(const fs::path& target) {
+  std::string pattern = (target.parent_path() / ("." + target.filename().string() + ".tmp-XXXXXX"))
+                            .string();
+  if (::mkdtemp(pattern.data()) == nullptr) {
+    throw InputError(target.string(), 0, "",
+                     "cannot be written: no temporary directory beside it (" +
+                         systemError(errno) + ")");
+  }
+  return pattern;
+}
+
+std::string encodePng(const cv::Mat& image) {
+  std::vector<unsigned char> buffer;
+  if (!cv::imencode(".png", image, buffer, {cv::IMWRITE_PNG_COMPRESSION, 6})) return {};
+  return std::string(buffer.begin(), buffer.end());
+}
+
+OverlayFile drawOne(const figures::ReportData& data, const figures::WorstSample& w,
+                    std::size_t index) {
+  OverlayFile file;
+  file.name = "worst-" + std::to_string(index + 1) + ".png";
+  vision::FrameView view;
+  view.detected_points = w.detected;
+  view.camera_T_target = w.camera_T_target;
+  view.camera = data.camera;
+  view.object_points = data.object_points;
+  view.axis_length_mm = data.axis_length_mm;
+  vision::OverlayText text;
+  text.result = w.image;
+  text.facts = w.why;
+  try {
+    view.image = vision::loadGrayImage(w.path);
+    cv::Mat overlay = vision::drawOverlay(view, text);
+    if (overlay.cols > kMaxOverlayWidth) {
+      cv::Mat small;
+      const double f = static_cast<double>(kMaxOverlayWidth) / overlay.cols;
+      cv::resize(overlay, small, cv::Size(), f, f, cv::INTER_AREA);
+      overlay = small;
+    }
+    file.png = encodePng(overlay);
+    if (file.png.empty()) file.problem = "PNG encoding failed";
+  } catch (const std::exception& e) {
+    file.problem = std::string("the overlay could not be drawn: ") + e.what();
+  }
+  return file;
+}
+
+void writeFiles(const fs::path& directory, const figures::ReportData& data) {
+  const std::vector<OverlayFile> overlays = drawOverlays(data);
+  for (const OverlayFile& o : overlays) {
+    if (!o.png.empty()) io::writeFileAtomically(directory / o.name, o.png);
+  }
+  io::writeFileAtomically(directory / kIndexFile, pageHtml(data, overlays));
+}
+
+}  // namespace
+
+std::vector<OverlayFile> drawOverlays(const figures::ReportData& data) {
+  std::vector<OverlayFile> files;
+  for (std::size_t i = 0; i < data.worst.size(); ++i) {
+    files.push_back(drawOne(data, data.worst[i], i));
+  }
+  return files;
+}
+
+bool isReportDirectory(const fs::path& directory) {
+  std::ifstream in(directory / kIndexFile);
+  if (!in) return false;
+  std::string head(2048, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  return head.find(kGeneratorMark) != std::string::npos;
+}
+
+void checkReportTarget(const fs::path& directory) {
+  const fs::path target = cleanPath(directory);
+  std::error_code ec;
+  if (!fs::is_directory(target.parent_path(), ec)) {
+    throw InputError(directory.string(), 0, "",
+                     "cannot be written: directory '" + target.parent_path().string() +
+                         "' does not exist");
+  }
+  if (!fs::exists(target, ec)) return;
+  if (!fs::is_directory(target, ec)) {
+    throw InputError(directory.string(), 0, "", "cannot be written: it is not a directory");
+  }
+  if (fs::is_empty(target, ec) || isReportDirectory(target)) return;
+  throw InputError(directory.string(), 0, "",
+                   "is a directory that holds other files, not a pickcell report; give a new or "
+                   "empty directory (a report replaces the directory as a whole)");
+}
+
+void writeReport(const fs::path& directory, const figures::ReportData& data) {
+  checkReportTarget(directory);
+  const fs::path target = cleanPath(directory);
+  removeStaleTemporaries(target);
+  const fs::path temporary = makeTemporaryDirectory(target);
+  try {
+    ::chmod(temporary.c_str(), 0755);  // mkdtemp makes it 0700; a report is for reading
+    writeFiles(temporary, data);
+    fsyncDirectory(temporary);
+    std::error_code ec;
+    if (fs::exists(target, ec)) {
+      swapDirectories(temporary, target);  // the old report is now at the temporary name
+    } else {
+      io::renameDurably(temporary, target);
+    }
+  } catch (...) {
+    std::error_code ec;
+    fs::remove_all(temporary, ec);
+    throw;
+  }
+  std::error_code ec;
+  fs::remove_all(temporary, ec);
+}
+
+void swapDirectories(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  const bool has_from = fs::exists(from, ec);
+  const bool has_to = fs::exists(to, ec);
+  if (!has_from && !has_to) return;
+  if (has_from && has_to) {
+    if (::renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), RENAME_EXCHANGE) != 0) {
+      throw InputError(from.string(), 0, "",
+                       "cannot be exchanged with " + to.string() + ": " + systemError(errno));
+    }
+    fsyncDirectory(parentOf(to));
+    if (parentOf(from) != parentOf(to)) fsyncDirectory(parentOf(from));
+    return;
+  }
+  if (has_from) {
+    io::renameDurably(from, to);
+  } else {
+    io::renameDurably(to, from);
+  }
+}
+
+void removeDirectory(const fs::path& directory) {
+  std::error_code ec;
+  fs::remove_all(directory, ec);
+  if (ec) {
+    throw InputError(directory.string(), 0, "", "cannot be removed: " + ec.message());
+  }
+}
+
+}  // namespace pickcell::calibration::report_html
