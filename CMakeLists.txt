@@ -70,6 +70,14 @@ if(PICKCELL_FUZZ)
   # Coverage feedback in every library; only the harnesses link libFuzzer (-fsanitize=fuzzer).
   add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
+# Debian's hardening flags (dpkg-buildflags: fortify, stackprotector; relro and bindnow are the
+# programs' link options, src/app) for the optimised builds without a sanitizer: fortify needs -O1
+# or more, and the sanitizers check what it checks (and intercept the same libc functions).
+option(PICKCELL_HARDENING "Build with -D_FORTIFY_SOURCE=2 -fstack-protector-strong" ON)
+if(PICKCELL_HARDENING AND NOT (PICKCELL_SANITIZE OR PICKCELL_TSAN OR PICKCELL_FUZZ))
+  add_compile_options(-fstack-protector-strong
+    "$<$<CONFIG:Release,RelWithDebInfo,MinSizeRel>:-U_FORTIFY_SOURCE;-D_FORTIFY_SOURCE=2>")
+endif()
 
 add_subdirectory(src)
 add_subdirectory(drivers)

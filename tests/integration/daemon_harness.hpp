@@ -160,6 +160,16 @@ class Process {
   std::optional<int> exit_code_;
 };
 
+/// Waits until the daemon's log holds `text`; false after `timeout`.
+inline bool waitForLog(const Process& daemon, const std::string& text, milliseconds timeout) {
+  const auto deadline = Clock::now() + timeout;
+  while (daemon.log().find(text) == std::string::npos) {
+    if (Clock::now() > deadline) return false;
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  return true;
+}
+
 inline std::vector<std::string> daemonArgs(const fs::path& config) {
   return {PICKCELLD_BINARY, "--config", config.string()};
 }

@@ -26,12 +26,7 @@ constexpr auto kStart = milliseconds(20000);
 constexpr auto kCycle = milliseconds(10000);
 
 bool logShows(const Process& daemon, const std::string& text, milliseconds timeout = kCycle) {
-  const auto deadline = Clock::now() + timeout;
-  while (daemon.log().find(text) == std::string::npos) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::sleep_for(milliseconds(20));
-  }
-  return true;
+  return waitForLog(daemon, text, timeout);
 }
 
 // The JSON records in the directory, by id.

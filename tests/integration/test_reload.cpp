@@ -25,12 +25,7 @@ constexpr auto kNoticed = milliseconds(5000);
 constexpr auto kTwoChecks = milliseconds(2500);
 
 bool logShows(const Process& daemon, const std::string& text, milliseconds timeout = kNoticed) {
-  const auto deadline = Clock::now() + timeout;
-  while (daemon.log().find(text) == std::string::npos) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::sleep_for(milliseconds(20));
-  }
-  return true;
+  return waitForLog(daemon, text, timeout);
 }
 
 std::size_t count(const std::string& text, const std::string& what) {

@@ -21,12 +21,7 @@ std::uint16_t locate(Plc& plc) {
 
 /// Waits until the daemon's log contains `text`.
 bool logShows(const Process& daemon, const std::string& text, milliseconds timeout = kCycle) {
-  const auto deadline = Clock::now() + timeout;
-  while (daemon.log().find(text) == std::string::npos) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::sleep_for(milliseconds(20));
-  }
-  return true;
+  return waitForLog(daemon, text, timeout);
 }
 
 // The shipped simulated cell's daemon, ready, with a PLC connected.

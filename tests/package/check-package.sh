@@ -1,8 +1,9 @@
 #!/bin/sh
 # The Debian package end to end, as root (CI): build it with cpack from a built tree, lint it,
 # install it with dpkg, check what it installed (programs, man pages, completion, the unit and
-# its security exposure, the configuration), then purge it. Leaves the machine as it found it:
-# the purge runs on every exit, and a pickcell already installed is left alone (exit 1).
+# its security exposure, the configuration, the sysctl drop-in), then purge it. Leaves the
+# machine as it found it: the purge and net.core.rmem_max's old value come back on every exit,
+# and a pickcell already installed is left alone (exit 1).
 #   sh tests/package/check-package.sh BUILD_DIR
 # Exit 0 when every check passed; otherwise 1, each failed check printed as "FAIL: ...".
 set -u
@@ -17,6 +18,9 @@ failures=0
 installed=no
 absent_before=""
 work=$(mktemp -d)
+sysctl_dropin=/usr/lib/sysctl.d/60-pickcell.conf
+# postinst raises net.core.rmem_max (the GigE drop-in); the cleanup puts back what was there.
+rmem_max_before=$(cat /proc/sys/net/core/rmem_max 2>/dev/null || true)
 
 fail() {
     echo "FAIL: $*"
@@ -30,6 +34,9 @@ cleanup() {
     fi
     # What --check may have created for a state directory that was not there before.
     for path in $absent_before; do rm -rf "$path"; done
+    if [ -n "$rmem_max_before" ] && [ "$(cat /proc/sys/net/core/rmem_max)" != "$rmem_max_before" ]; then
+        echo "$rmem_max_before" >/proc/sys/net/core/rmem_max || echo "FAIL: net.core.rmem_max not restored to $rmem_max_before"
+    fi
     rm -rf "$work"
 }
 trap cleanup EXIT
@@ -43,7 +50,7 @@ if dpkg-query -W -f='${Status}' pickcell 2>/dev/null | grep -q 'ok installed'; t
     echo "FAIL: pickcell is already installed here; not touching it"
     exit 1
 fi
-for path in /etc/pickcell /lib/systemd/system/pickcelld.service; do
+for path in /etc/pickcell /lib/systemd/system/pickcelld.service "$sysctl_dropin"; do
     if [ -e "$path" ]; then
         echo "FAIL: $path exists without the package; not touching it"
         exit 1
@@ -76,7 +83,10 @@ else
 fi
 grep -v 'running with root privileges' "$work/lintian.log"
 
-# 3. Install it.
+# 3. Install it; from the kernel's default net.core.rmem_max, so that postinst must raise it.
+if [ -n "$rmem_max_before" ] && [ -w /proc/sys/net/core/rmem_max ]; then
+    echo 212992 >/proc/sys/net/core/rmem_max
+fi
 installed=yes  # from here on the trap purges, also when dpkg -i fails or is interrupted
 if dpkg -i "$deb" >"$work/dpkg.log" 2>&1; then
     pass "dpkg -i"
@@ -145,7 +155,31 @@ else
 fi
 [ -f /lib/udev/rules.d/70-pickcell-usb3vision.rules ] || fail "udev rule not in /lib/udev/rules.d"
 
-# 6. bash completion, through bash-completion itself.
+# 6. The sysctl drop-in for GigE receive buffers: the package's file in /usr/lib (an admin
+# overrides it in /etc/sysctl.d, so it is no conffile), applied by postinst where /proc/sys is
+# writable.
+dropin_value=$(sed -n 's/^net\.core\.rmem_max *= *\([0-9]*\)$/\1/p' "$sysctl_dropin" 2>/dev/null)
+if ! dpkg -L pickcell | grep -qx "$sysctl_dropin"; then
+    fail "$sysctl_dropin is not in the package"
+elif dpkg -L pickcell | grep -q '^/etc/sysctl\.d/'; then
+    fail "the package installs into /etc/sysctl.d (an admin's place)"
+elif [ -z "$dropin_value" ]; then
+    fail "$sysctl_dropin sets no net.core.rmem_max"
+elif ! grep -q '^#' "$sysctl_dropin"; then
+    fail "$sysctl_dropin has no comment saying why"
+else
+    pass "$sysctl_dropin: net.core.rmem_max = $dropin_value"
+fi
+rmem_max_now=$(cat /proc/sys/net/core/rmem_max 2>/dev/null || echo 0)
+if [ -n "$dropin_value" ] && [ "$rmem_max_now" = "$dropin_value" ]; then
+    pass "postinst applied it: net.core.rmem_max = $rmem_max_now"
+elif [ -w /proc/sys/net/core/rmem_max ] && [ ! -e /etc/sysctl.d/60-pickcell.conf ]; then
+    fail "postinst did not apply $sysctl_dropin: net.core.rmem_max = $rmem_max_now"
+else
+    echo "skip: net.core.rmem_max not applied ($rmem_max_now; /proc/sys read-only or overridden in /etc)"
+fi
+
+# 7. bash completion, through bash-completion itself.
 if [ -f /usr/share/bash-completion/bash_completion ]; then
     if bash "$here/completion-check.bash" >"$work/completion.log" 2>&1; then
         pass "bash completion: $(tr '\n' ' ' <"$work/completion.log")"
@@ -157,10 +191,10 @@ else
     echo "skip: bash completion (bash-completion not installed)"
 fi
 
-# 7. Purge, and nothing of it left.
+# 8. Purge, and nothing of it left.
 dpkg --purge pickcell >"$work/purge.log" 2>&1 || { cat "$work/purge.log"; fail "dpkg --purge pickcell"; }
 installed=no
-for path in /etc/pickcell /usr/bin/pickcelld /lib/systemd/system/pickcelld.service /usr/share/doc/pickcell; do
+for path in /etc/pickcell /usr/bin/pickcelld /lib/systemd/system/pickcelld.service /usr/share/doc/pickcell "$sysctl_dropin"; do
     [ -e "$path" ] && fail "$path left after dpkg --purge"
 done
 pass "dpkg --purge pickcell"

@@ -3,7 +3,8 @@
 # the top-level CMakeLists.txt, after every install rule.
 #
 # What it holds: everything `cmake --install` installs with the prefix /usr (programs, man pages,
-# completion, the unit in /lib/systemd/system, the udev rule, examples, README), plus component
+# completion, the unit in /lib/systemd/system, the udev rule, the sysctl drop-in
+# /usr/lib/sysctl.d/60-pickcell.conf, examples, README), plus component
 # "deb": /etc/pickcell (conffiles, see src/app/CMakeLists.txt), the Debian copyright file,
 # changelog.Debian.gz and the lintian overrides.
 set(pickcell_packaging ${CMAKE_CURRENT_LIST_DIR})

@@ -11,6 +11,8 @@
 #   PICKCELL_SYSTEMD_DIR   pkg-config's systemdsystemunitdir (/lib/systemd/system on Debian 12)
 #   PICKCELL_UDEV_DIR      pkg-config's udevdir + /rules.d (/lib/udev/rules.d on Debian 12)
 #   PICKCELL_BINDIR, PICKCELL_DOCDIR  GNUInstallDirs' (relative to the prefix unless absolute)
+# The sysctl drop-in 60-pickcell.conf (GigE receive buffers) goes to PREFIX/lib/sysctl.d:
+# /usr/lib/sysctl.d for the package, /usr/local/lib/sysctl.d also read by systemd-sysctl.
 set(prefix "${CMAKE_INSTALL_PREFIX}")
 string(REGEX REPLACE "(.)/+$" "\\1" prefix "${prefix}")
 
@@ -51,3 +53,5 @@ file(INSTALL DESTINATION "${unit_dir}" TYPE FILE PERMISSIONS OWNER_READ OWNER_WR
   WORLD_READ FILES "${PICKCELL_UNIT_WORK}/pickcelld.service")
 file(INSTALL DESTINATION "${udev_dir}" TYPE FILE PERMISSIONS OWNER_READ OWNER_WRITE GROUP_READ
   WORLD_READ FILES "${PICKCELL_UDEV_RULE}")
+file(INSTALL DESTINATION "${prefix}/lib/sysctl.d" TYPE FILE PERMISSIONS OWNER_READ OWNER_WRITE
+  GROUP_READ WORLD_READ FILES "${CMAKE_CURRENT_LIST_DIR}/60-pickcell.conf")
