@@ -63,8 +63,10 @@ double smallestSpacing(const std::vector<cv::Point2f>& corners, int rows, int co
 }
 
 // Refines corners (full-resolution pixels, row-major) on the full image. The window stays within
-// a third of the square so that no neighbouring corner enters it. False when a corner moved
-// further than its window: the coarse corner was not near a junction.
+// a third of the square so that no neighbouring corner enters it. A corner that moved further
+// than its window was not near a junction (a cable across the board makes a false one nearby): it
+// keeps its coarse position, which the junction check leaves out again (it moves as far there).
+// False when more than a quarter did: then the board itself is in doubt.
 bool refineCorners(const cv::Mat& gray, int rows, int cols, std::vector<cv::Point2f>* corners) {
   const double spacing = smallestSpacing(*corners, rows, cols);
   if (!(spacing >= 6.0)) return false;
@@ -72,10 +74,14 @@ bool refineCorners(const cv::Mat& gray, int rows, int cols, std::vector<cv::Poin
   const std::vector<cv::Point2f> coarse = *corners;
   cv::cornerSubPix(gray, *corners, cv::Size(half, half), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-3));
+  std::size_t strayed = 0;
   for (std::size_t k = 0; k < coarse.size(); ++k) {
-    if (cv::norm((*corners)[k] - coarse[k]) > 0.6 * half) return false;
+    if (cv::norm((*corners)[k] - coarse[k]) > 0.6 * half) {
+      (*corners)[k] = coarse[k];
+      ++strayed;
+    }
   }
-  return true;
+  return 4 * strayed <= coarse.size();
 }
 
 // The quad detector on `level` (`scale` times coarser than `gray`), corners refined on `gray`.

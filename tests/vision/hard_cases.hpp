@@ -94,14 +94,17 @@ inline std::vector<Vector2d> truthOf(const CameraIntrinsics& camera, const Targe
   return out;
 }
 
-// OpenCV's own detector with its defaults. Its blob detector looks for dark blobs only, so a
-// light-on-dark grid is given to it inverted too: its best chance.
+// OpenCV's own detectors with their defaults: for a chessboard either of its two (the sector
+// based one and the older quad detector, which finds some boards the other does not, e.g. under
+// a cable). Its blob detector looks for dark blobs only, so a light-on-dark grid is given to it
+// inverted too: its best chance.
 inline bool openCvFinds(const cv::Mat& image, const TargetSpec& t) {
   const cv::Size pattern(t.cols, t.rows);
   std::vector<cv::Point2f> points;
   if (t.type == TargetType::kChessboard) {
     return cv::findChessboardCornersSB(image, pattern, points,
-                                       cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE);
+                                       cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE) ||
+           cv::findChessboardCorners(image, pattern, points);
   }
   const int flags = t.type == TargetType::kCirclesAsymmetric ? cv::CALIB_CB_ASYMMETRIC_GRID
                                                              : cv::CALIB_CB_SYMMETRIC_GRID;

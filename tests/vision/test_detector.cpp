@@ -599,5 +599,30 @@ TEST(DetectorReal, AprilTagEyeToHand) {
             std::string::npos);
 }
 
+// A grid of tags seen in part (here: only one of three listed tags is in the image) is used as
+// it is: each tag's corners keep their place in the grid's object points.
+TEST(DetectorReal, AprilTagGridSeenInPartKeepsEachCornersIdentity) {
+  const cv::Mat image = cv::imread(vispImage("data-eye-to-hand", 1), cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(image.empty());
+  TargetSpec grid = franka_tag(3);
+  for (const int id : {10, 11}) {
+    AprilTagSpec tag = grid.tags.front();
+    tag.id = id;
+    tag.board_T_tag.translation() = geometry::Vector3(60.0 * id, 0.0, 0.0);
+    grid.tags.push_back(tag);
+  }
+  const Detection alone = detectTarget(image, franka_tag(10));
+  const Detection d = detectTarget(image, grid);
+  ASSERT_TRUE(d.found) << d.failure;
+  EXPECT_EQ(d.object_indices, (std::vector<int>{4, 5, 6, 7}));  // the second tag's corners
+  ASSERT_EQ(d.image_points.size(), alone.image_points.size());
+  for (std::size_t k = 0; k < d.image_points.size(); ++k) {
+    EXPECT_LT((d.image_points[k] - alone.image_points[k]).norm(), 1e-9);
+  }
+  const std::vector<Vector3d> points = objectPoints(grid);
+  ASSERT_EQ(points.size(), 12u);
+  EXPECT_NEAR(points[4].x() - points[0].x(), 60.0 * 10, 1e-9);  // tag 3 at the origin
+}
+
 }  // namespace
 }  // namespace pickcell::vision

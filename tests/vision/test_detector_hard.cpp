@@ -1,6 +1,7 @@
 // Hard images, rendered: light-on-dark circle grids at small scale, strong barrel and pincushion
 // distortion with the board filling the frame off-centre, low contrast, noise and blur. Wherever
-// OpenCV's own detector (cv::findCirclesGrid, cv::findChessboardCornersSB) finds the board,
+// OpenCV's own detectors (cv::findCirclesGrid; cv::findChessboardCornersSB or the older
+// cv::findChessboardCorners) find the board,
 // pickcell must find it too, with every point within 0.5 px of the truth (so in the right order).
 // The detection rates of both are printed for the README. And a corrupted layout must still be
 // refused, however distorted the lens.
