@@ -162,6 +162,18 @@ bool CycleRecords::wantsImages(const RecordInput& input) const {
   return input.view && !input.view->image.empty() && (!success || config_.keep_successes > 0);
 }
 
+namespace {
+
+// A view without its image: what the record's JSON says (points, pose), without the pixels.
+void dropPixels(RecordInput& input) {
+  if (!input.view || input.view->image.empty()) return;
+  auto facts = std::make_shared<vision::FrameView>(*input.view);
+  facts->image = cv::Mat();
+  input.view = std::move(facts);
+}
+
+}  // namespace
+
 bool CycleRecords::submit(RecordInput input) {
   {
     const std::lock_guard<std::mutex> lock(mutex_);
@@ -169,22 +181,29 @@ bool CycleRecords::submit(RecordInput input) {
       dropped_.fetch_add(1);
       return false;
     }
-    Queued queued{std::move(input), {}};
-    if (!wantsImages(queued.input)) {
-      queued.input.view.reset();  // nothing to draw: hold no frame
-    } else {
+    Queued queued{std::move(input), {}, false};
+    // The frame is input.view's alone: the outcome's copy of the pointer would keep every queued
+    // record's pixels alive past frame_capacity.
+    queued.input.outcome.view.reset();
+    if (wantsImages(queued.input)) {
       const bool success = queued.input.outcome.result.code == cell::ResultCode::kSuccess;
-      // Behind: a success's pictures are missed least, so they go first.
-      const std::size_t limit = success ? options_.frame_capacity / 2 : options_.frame_capacity;
-      if (frames_ >= limit) {
-        queued.input.view.reset();
+      // Behind: a success's pictures are missed least, so they go first. A frame costs the worker
+      // as much as some 40 records without one (two PNG encodes), so images also give way to
+      // waiting records: a success's once one waits, a failure's once half the queue does.
+      const std::size_t frame_limit =
+          success ? options_.frame_capacity / 2 : options_.frame_capacity;
+      const std::size_t queue_limit =
+          success ? 2 : std::max<std::size_t>(options_.queue_capacity / 2, 2);
+      if (frames_ >= frame_limit || queue_.size() >= queue_limit) {
         queued.image_note = "not kept: the records writer was behind (" + std::to_string(frames_) +
-                            " images waiting)";
+                            " images and " + std::to_string(queue_.size()) + " records waiting)";
         images_skipped_.fetch_add(1);
       } else {
+        queued.holds_frame = true;
         ++frames_;
       }
     }
+    if (!queued.holds_frame) dropPixels(queued.input);  // the points and pose stay for the JSON
     queue_.push_back(std::move(queued));
   }
   wake_.notify_one();
@@ -226,7 +245,7 @@ void CycleRecords::workerLoop() {
     }
     lock.lock();
     busy_ = false;
-    if (queued.input.view) --frames_;
+    if (queued.holds_frame) --frames_;
     if (queue_.empty()) idle_.notify_all();
   }
   idle_.notify_all();
@@ -239,7 +258,7 @@ void CycleRecords::writeRecord(const Queued& queued) {
   if (!queued.image_note.empty()) doc["image_note"] = queued.image_note;
   std::string image_png;
   std::string overlay_png;
-  if (input.view) {  // submit() kept it: the record keeps its images
+  if (queued.holds_frame) {  // submit() kept it: the record keeps its images
     try {
       image_png = pngBytes(input.view->image, true);
       const vision::OverlayText text{doc["result"].get<std::string>(), overlayFacts(input.outcome),

@@ -7,8 +7,9 @@
 // encodes the PNGs and writes the files, so a slow disk never slows a pick. What waits between
 // them is bounded twice: at most frame_capacity grabbed frames (the memory) and queue_capacity
 // records. The frames go first when the worker falls behind: a success is queued without its
-// frame once half the frames are taken, a failure once all are (the JSON says why it has no
-// image, and images_skipped() counts it); only when queue_capacity records wait is a record
+// frame once half the frames are taken or 2 records wait, a failure once all frames are or half
+// the queue waits (the JSON says why it has no image and keeps the points and fit, and
+// images_skipped() counts it); only when queue_capacity records wait is a record
 // dropped (dropped()). A write error (a full disk) is logged once, not per record, and picking
 // goes on; when a record is written again, that is logged too.
 #pragma once
@@ -96,7 +97,8 @@ class CycleRecords {
   void workerLoop();
   struct Queued {
     RecordInput input;
-    std::string image_note;  ///< why its frame was left behind, or ""
+    std::string image_note;    ///< why its frame was left behind, or ""
+    bool holds_frame = false;  ///< input.view has its image, counted in frames_
   };
   /// Whether a record would keep its images (failures, and successes while keep_successes > 0).
   bool wantsImages(const RecordInput& input) const;

@@ -3,6 +3,7 @@
 // is stuck, a write error logged once while submits go on, and a restart that continues the ring.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <fstream>
@@ -294,8 +295,9 @@ TEST(CycleRecords, AStuckWriterDropsAndCountsInsteadOfQueueing) {
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(500));
   EXPECT_EQ(accepted, 8);
   EXPECT_EQ(records.dropped(), 3u);
-  // The frames ran out first: the last accepted failure (9) waits without its frame.
-  EXPECT_EQ(records.imagesSkipped(), 1u);
+  // Images gave way first: once half the queue (4 of 8) waits, a failure waits without its
+  // frame (6 to 9).
+  EXPECT_EQ(records.imagesSkipped(), 4u);
   {
     const std::lock_guard<std::mutex> lock(disk.mutex);
     disk.released = true;
@@ -308,7 +310,56 @@ TEST(CycleRecords, AStuckWriterDropsAndCountsInsteadOfQueueing) {
   EXPECT_EQ(idsIn(dir.path()), (std::vector<std::uint64_t>{1, 2, 3, 4, 5, 6, 7, 8, 9}));
   EXPECT_EQ(readJson(dir / recordJsonName(9))["request_id"], 9);
   EXPECT_TRUE(readJson(dir / recordJsonName(9))["image"].is_null());
-  EXPECT_EQ(readJson(dir / recordJsonName(8))["image"], recordImageName(8));
+  EXPECT_TRUE(readJson(dir / recordJsonName(6))["image"].is_null());
+  EXPECT_EQ(readJson(dir / recordJsonName(5))["image"], recordImageName(5));
+}
+
+// What waits holds at most frame_capacity frames, also when the outcome shares the frame (as
+// the daemon's does: CycleOutcome::view); and a record left without its images still says how
+// many points were found and that a pose was fitted.
+TEST(CycleRecords, QueuedRecordsHoldNoMoreFramesThanTheBoundAndKeepTheirFacts) {
+  TempDir dir;
+  std::ostringstream log_text;
+  Logger log(log_text);
+  StuckDisk disk;
+  RecordsOptions options = at(dir.path());
+  options.write = disk.writer();
+  options.queue_capacity = 32;
+  options.frame_capacity = 4;
+  CycleRecords records(limits(100, 100, 0), options, log);
+  std::vector<std::weak_ptr<const vision::FrameView>> frames;
+  const auto submit = [&](std::uint16_t request, cell::ResultCode code) {
+    RecordInput in = record(request, code);
+    in.outcome.view = in.view;  // shared, as locate() hands it on
+    frames.push_back(in.view);
+    ASSERT_TRUE(records.submit(std::move(in)));
+  };
+  submit(1, cell::ResultCode::kTargetNotFound);
+  {
+    std::unique_lock<std::mutex> lock(disk.mutex);
+    ASSERT_TRUE(
+        disk.changed.wait_for(lock, std::chrono::seconds(10), [&] { return disk.entered; }));
+  }
+  for (std::uint16_t request = 2; request <= 20; ++request) {
+    submit(request, request % 2 ? cell::ResultCode::kTargetNotFound : cell::ResultCode::kSuccess);
+  }
+  // The one in hand and what waits: at most frame_capacity frames alive.
+  const auto alive = std::count_if(frames.begin(), frames.end(),
+                                   [](const auto& frame) { return !frame.expired(); });
+  EXPECT_LE(alive, 4);
+  {
+    const std::lock_guard<std::mutex> lock(disk.mutex);
+    disk.released = true;
+  }
+  disk.changed.notify_all();
+  records.flush();
+  ASSERT_EQ(records.written(), 20u);
+  for (std::uint64_t id = 1; id <= 20; ++id) {
+    const json doc = readJson(dir / recordJsonName(id));
+    SCOPED_TRACE(doc.dump());
+    EXPECT_EQ(doc["detected_points"], 2);  // also a success without images (keep_successes 0)
+    EXPECT_EQ(doc["reprojection_rms_px"], 0.25);
+  }
 }
 
 TEST(CycleRecords, WhileBehindTheImagesGoFirstSuccessesBeforeFailures) {
@@ -340,15 +391,18 @@ TEST(CycleRecords, WhileBehindTheImagesGoFirstSuccessesBeforeFailures) {
   records.flush();
   ASSERT_EQ(records.written(), 10u);
   EXPECT_EQ(records.dropped(), 0u);
-  // Successes keep their frames while fewer than half the 8 are taken (records 3 and 4); the
-  // later ones are written without images, and say why. Failures may take all 8.
-  EXPECT_EQ(records.imagesSkipped(), 5u);
-  for (const std::uint64_t id : {5, 6, 7, 8, 9}) {
+  // A success keeps its frame only while fewer than 2 records wait (record 3: 1 waits); the
+  // later ones are written without images, and say why. The failure behind them (10: 8 wait, of
+  // a queue of 64) keeps its frame.
+  EXPECT_EQ(records.imagesSkipped(), 6u);
+  for (const std::uint64_t id : {4, 5, 6, 7, 8, 9}) {
     const json r = readJson(dir / recordJsonName(id));
     EXPECT_TRUE(r["image"].is_null()) << id;
-    EXPECT_EQ(r["image_note"], "not kept: the records writer was behind (4 images waiting)") << id;
+    EXPECT_EQ(r["image_note"], "not kept: the records writer was behind (3 images and " +
+                                   std::to_string(id - 2) + " records waiting)")
+        << id;
   }
-  for (const std::uint64_t id : {1, 2, 3, 4, 10}) {
+  for (const std::uint64_t id : {1, 2, 3, 10}) {
     const json r = readJson(dir / recordJsonName(id));
     EXPECT_EQ(r["image"], recordImageName(id)) << id;
     EXPECT_FALSE(r.contains("image_note")) << id;
