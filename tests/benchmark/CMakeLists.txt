@@ -9,8 +9,11 @@ target_link_libraries(pickcell-bench-calibration PRIVATE pickcell_bench_opencv p
   pickcell_calibration pickcell_warnings)
 
 # pickcell-bench-cell: the cell service measured from outside, as a PLC sees it.
-add_executable(pickcell-bench-cell cell_benchmark_main.cpp)
-target_link_libraries(pickcell-bench-cell PRIVATE pickcell_service pickcell_sim PkgConfig::MODBUS pickcell_warnings)
+# Two daemons, records off and on, the latter polled like a browser on its status page.
+add_executable(pickcell-bench-cell cell_benchmark_main.cpp cell_bench_daemon.cpp status_poller.cpp
+  records_cost.cpp)
+target_link_libraries(pickcell-bench-cell PRIVATE pickcell_service pickcell_sim PkgConfig::MODBUS
+  PkgConfig::HTTPLIB pickcell_warnings)
 target_compile_definitions(pickcell-bench-cell PRIVATE PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   PICKCELLD_BINARY="$<TARGET_FILE:pickcelld>")
 add_dependencies(pickcell-bench-cell pickcelld)
