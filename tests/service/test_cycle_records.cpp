@@ -257,6 +257,17 @@ struct StuckDisk {
   std::condition_variable changed;
   bool entered = false;
   bool released = false;
+  bool waitUntilEntered() {
+    std::unique_lock<std::mutex> lock(mutex);
+    return changed.wait_for(lock, std::chrono::seconds(10), [this] { return entered; });
+  }
+  void release() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      released = true;
+    }
+    changed.notify_all();
+  }
   RecordRing::WriteFile writer() {
     return [this](const fs::path& path, std::string_view bytes) {
       std::unique_lock<std::mutex> lock(mutex);
@@ -280,11 +291,7 @@ TEST(CycleRecords, AStuckWriterDropsAndCountsInsteadOfQueueing) {
   options.frame_capacity = 8;
   CycleRecords records(limits(100, 100, 20), options, log);
   ASSERT_TRUE(records.submit(record(1, cell::ResultCode::kTargetNotFound)));
-  {
-    std::unique_lock<std::mutex> lock(disk.mutex);
-    ASSERT_TRUE(
-        disk.changed.wait_for(lock, std::chrono::seconds(10), [&] { return disk.entered; }));
-  }
+  ASSERT_TRUE(disk.waitUntilEntered());
   // The worker is stuck in a write: eight more fit in the queue, the rest are dropped, and no
   // submit waits for the disk.
   const auto start = std::chrono::steady_clock::now();
@@ -298,11 +305,7 @@ TEST(CycleRecords, AStuckWriterDropsAndCountsInsteadOfQueueing) {
   // Images gave way first: once half the queue (4 of 8) waits, a failure waits without its
   // frame (6 to 9).
   EXPECT_EQ(records.imagesSkipped(), 4u);
-  {
-    const std::lock_guard<std::mutex> lock(disk.mutex);
-    disk.released = true;
-  }
-  disk.changed.notify_all();
+  disk.release();
   records.flush();
   EXPECT_EQ(records.written(), 9u);
   EXPECT_EQ(records.failed(), 0u);
@@ -335,11 +338,7 @@ TEST(CycleRecords, QueuedRecordsHoldNoMoreFramesThanTheBoundAndKeepTheirFacts) {
     ASSERT_TRUE(records.submit(std::move(in)));
   };
   submit(1, cell::ResultCode::kTargetNotFound);
-  {
-    std::unique_lock<std::mutex> lock(disk.mutex);
-    ASSERT_TRUE(
-        disk.changed.wait_for(lock, std::chrono::seconds(10), [&] { return disk.entered; }));
-  }
+  ASSERT_TRUE(disk.waitUntilEntered());
   for (std::uint16_t request = 2; request <= 20; ++request) {
     submit(request, request % 2 ? cell::ResultCode::kTargetNotFound : cell::ResultCode::kSuccess);
   }
@@ -347,11 +346,7 @@ TEST(CycleRecords, QueuedRecordsHoldNoMoreFramesThanTheBoundAndKeepTheirFacts) {
   const auto alive = std::count_if(frames.begin(), frames.end(),
                                    [](const auto& frame) { return !frame.expired(); });
   EXPECT_LE(alive, 4);
-  {
-    const std::lock_guard<std::mutex> lock(disk.mutex);
-    disk.released = true;
-  }
-  disk.changed.notify_all();
+  disk.release();
   records.flush();
   ASSERT_EQ(records.written(), 20u);
   for (std::uint64_t id = 1; id <= 20; ++id) {
@@ -372,22 +367,14 @@ TEST(CycleRecords, WhileBehindTheImagesGoFirstSuccessesBeforeFailures) {
   options.frame_capacity = 8;
   CycleRecords records(limits(100, 100, 20), options, log);
   ASSERT_TRUE(records.submit(record(1, cell::ResultCode::kSuccess)));
-  {
-    std::unique_lock<std::mutex> lock(disk.mutex);
-    ASSERT_TRUE(
-        disk.changed.wait_for(lock, std::chrono::seconds(10), [&] { return disk.entered; }));
-  }
+  ASSERT_TRUE(disk.waitUntilEntered());
   // Behind record 1 (its frame in hand): a failure, seven successes, a failure (ids 2..10).
   ASSERT_TRUE(records.submit(record(2, cell::ResultCode::kPoorDetection)));
   for (std::uint16_t request = 3; request <= 9; ++request) {
     ASSERT_TRUE(records.submit(record(request, cell::ResultCode::kSuccess)));
   }
   ASSERT_TRUE(records.submit(record(10, cell::ResultCode::kTargetNotFound)));
-  {
-    const std::lock_guard<std::mutex> lock(disk.mutex);
-    disk.released = true;
-  }
-  disk.changed.notify_all();
+  disk.release();
   records.flush();
   ASSERT_EQ(records.written(), 10u);
   EXPECT_EQ(records.dropped(), 0u);
