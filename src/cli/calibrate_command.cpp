@@ -1,13 +1,15 @@
 // pickcell calibrate and pickcell verify.
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <limits>
+#include <mutex>
 #include <set>
+#include <thread>
 
-#include "cli/cli.hpp"
-#include "cli/commands.hpp"
-#include "cli/detections.hpp"
 #include "calibration/calibration_file.hpp"
 #include "calibration/dataset.hpp"
 #include "calibration/pipeline.hpp"
@@ -16,6 +18,9 @@
 #include "calibration/report_html.hpp"
 #include "calibration/verdict.hpp"
 #include "calibration/verify.hpp"
+#include "cli/cli.hpp"
+#include "cli/commands.hpp"
+#include "cli/detections.hpp"
 #include "io/errors.hpp"
 #include "vision/pnp.hpp"
 
@@ -137,7 +142,9 @@ std::vector<std::string> exceededLimits(const calibration::ErrorStats& stats,
 // What verify says about the calibration file it checks: when, by which pickcell, on which
 // host, from which dataset (unknown for files written before these were recorded).
 io::Document provenanceValue(const calibration::Provenance& p) {
-  const auto text = [](const std::string& v) { return v.empty() ? io::Document() : io::Document(v); };
+  const auto text = [](const std::string& v) {
+    return v.empty() ? io::Document() : io::Document(v);
+  };
   return {{"created", text(p.created)},
           {"pickcell_version", text(p.pickcell_version)},
           {"host", text(p.host)},
@@ -244,6 +251,67 @@ int verifyHoldout(const Dataset& dataset, const std::string& calibration_path, b
   return printVerifyReport(report, json, limits, console, cal.provenance);
 }
 
+// What the leave-one-out folds share (all read-only while they run).
+struct Folds {
+  const std::vector<Eigen::Vector3d>& points;
+  const std::vector<calibration::Sample>& samples;
+  const std::vector<int>& index;  ///< samples[k] is dataset row index[k]
+  const calibration::DetectionRun& run;
+  const Dataset& dataset;
+  calibration::Options options;
+};
+
+// Fold k: calibrates without sample k and checks the result on it.
+void runFold(const Folds& f, std::size_t k, calibration::VerifiedSample& out) {
+  std::vector<calibration::Sample> others;
+  for (std::size_t j = 0; j < f.samples.size(); ++j) {
+    if (j != k) others.push_back(f.samples[j]);
+  }
+  const calibration::Result result = calibration::calibrate(f.points, others, f.options);
+  if (result.status != calibration::Status::kSuccess) {
+    out.reason = "calibration without this sample failed (" +
+                 std::string(calibration::statusName(result.status)) + ")";
+    return;
+  }
+  checkSample(result.camera, f.points, f.run.detections[static_cast<std::size_t>(f.index[k])],
+              f.dataset.mount, result.robot_T_camera, result.robot_T_target,
+              vision::featureRadiusMm(f.dataset.target), out);
+}
+
+// The folds side by side, one per core, each solve on one thread: a problem one sample short of
+// the whole keeps one core busy, not two. Each fold writes only its own sample's entry. The
+// first exception of a fold stops the others and is rethrown here.
+void runFolds(Folds folds, calibration::VerifyReport& report, const Console& console) {
+  folds.options.threads = 1;
+  const std::size_t count = folds.samples.size();
+  std::atomic<std::size_t> next{0};
+  std::atomic<std::size_t> done{0};
+  std::mutex mutex;  // the progress line and `failure`
+  std::exception_ptr failure;
+  const auto work = [&] {
+    try {
+      for (std::size_t k = next++; k < count; k = next++) {
+        runFold(folds, k, report.samples[static_cast<std::size_t>(folds.index[k])]);
+        const std::size_t finished = ++done;
+        if (!console.err_is_terminal) continue;
+        const std::lock_guard lock(mutex);
+        console.err << "\rleave-one-out: calibration " << finished << "/" << count << std::flush;
+      }
+    } catch (...) {
+      const std::lock_guard lock(mutex);
+      if (!failure) failure = std::current_exception();
+      next = count;
+    }
+  };
+  const std::size_t workers =
+      std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, count);
+  std::vector<std::thread> pool;
+  for (std::size_t w = 1; w < workers; ++w) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
 int verifyLeaveOneOut(const Dataset& dataset, IntrinsicsMode mode, bool json, const Limits& limits,
                       const Console& console) {
   const DetectionRun run = detectWithCache(
@@ -263,26 +331,7 @@ int verifyLeaveOneOut(const Dataset& dataset, IntrinsicsMode mode, bool json, co
   report.mode = "leave_one_out";
   report.mount = dataset.mount;
   report.samples = blankSamples(dataset, run);
-  for (std::size_t k = 0; k < samples.size(); ++k) {
-    if (console.err_is_terminal) {
-      console.err << "\rleave-one-out: calibration " << k + 1 << "/" << samples.size()
-                  << std::flush;
-    }
-    std::vector<calibration::Sample> others;
-    for (std::size_t j = 0; j < samples.size(); ++j) {
-      if (j != k) others.push_back(samples[j]);
-    }
-    const calibration::Result result = calibration::calibrate(points, others, options);
-    auto& out = report.samples[static_cast<std::size_t>(index[k])];
-    if (result.status != calibration::Status::kSuccess) {
-      out.reason = "calibration without this sample failed (" +
-                   std::string(calibration::statusName(result.status)) + ")";
-      continue;
-    }
-    checkSample(result.camera, points, run.detections[static_cast<std::size_t>(index[k])],
-                dataset.mount, result.robot_T_camera, result.robot_T_target,
-                vision::featureRadiusMm(dataset.target), out);
-  }
+  runFolds({points, samples, index, run, dataset, options}, report, console);
   if (console.err_is_terminal) console.err << "\n";
   return printVerifyReport(report, json, limits, console);
 }
@@ -349,8 +398,8 @@ bool writeCalibrationReport(const fs::path& report_dir, const Dataset& dataset,
                             const calibration::DatasetSolve& solve, const fs::path& out_path,
                             const Console& console) {
   const auto start = std::chrono::steady_clock::now();
-  const auto box =
-      calibration::figures::boardBox(solve.result, solve.samples, vision::objectPoints(dataset.target));
+  const auto box = calibration::figures::boardBox(solve.result, solve.samples,
+                                                  vision::objectPoints(dataset.target));
   const Eigen::Vector3d box_min = box ? box->min : Eigen::Vector3d::Zero();
   const Eigen::Vector3d box_max = box ? box->max : Eigen::Vector3d::Zero();
   const calibration::Judgement judgement =
@@ -392,9 +441,9 @@ int runCalibrate(const ParsedArgs& parsed, const Console& loud_console) {
 
   // The detections go beside the calibration file; the dataset's default ones are reused too.
   const fs::path detections_file = calibration::detectionCachePath(out_path);
-  solve.run = detectWithCache(
-      dataset, dataset.camera ? cameraSize(*dataset.camera) : std::nullopt, "camera.yaml",
-      {detections_file, datasetDetectionsFile(dataset)}, detections_file, console);
+  solve.run = detectWithCache(dataset, dataset.camera ? cameraSize(*dataset.camera) : std::nullopt,
+                              "camera.yaml", {detections_file, datasetDetectionsFile(dataset)},
+                              detections_file, console);
   listRejected(dataset, solve.run, console.err);
   solve.samples = samplesFrom(dataset, solve.run, &solve.index);
   if (tooFew(solve.samples.size(), dataset.entries.size(), kMinSamples, "calibration",
