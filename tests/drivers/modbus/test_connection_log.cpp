@@ -8,11 +8,13 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <mutex>
-#include <regex>
+#include <optional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "modbus/modbus_server.hpp"
@@ -91,31 +93,49 @@ struct Tally {
 };
 
 // The sum of every "<n> <word>..." in a summary's counts; "closed" sums "closed by peer",
-// "closed idle_timeout", ...
+// "closed idle_timeout", ... (parsed by hand: <regex> trips GCC 12's -Wmaybe-uninitialized under
+// the ASan build, which compiles this file).
 std::uint64_t kindCount(const std::string& kinds, const std::string& word) {
-  const std::regex count("(\\d+) " + word + "\\b");
   std::uint64_t n = 0;
-  for (auto it = std::sregex_iterator(kinds.begin(), kinds.end(), count);
-       it != std::sregex_iterator(); ++it) {
-    n += std::stoull((*it)[1]);
+  for (std::size_t at = 0; at < kinds.size();) {
+    const std::size_t end = std::min(kinds.find(", ", at), kinds.size());
+    const std::string item = kinds.substr(at, end - at);
+    const std::size_t space = item.find(' ');
+    if (space != std::string::npos && space > 0) {
+      const std::string kind = item.substr(space + 1);
+      if (kind == word || kind.rfind(word + " ", 0) == 0) n += std::stoull(item.substr(0, space));
+    }
+    at = end + 2;
   }
   return n;
 }
 
+// "<N> more client connection events not logged over X.Y s (<kinds>) from ...": N and kinds.
+std::optional<std::pair<std::uint64_t, std::string>> summaryOf(const std::string& line) {
+  const std::string marker = " more client connection events not logged over ";
+  const std::size_t at = line.find(marker);
+  if (at == std::string::npos || at == 0) return std::nullopt;
+  for (std::size_t i = 0; i < at; ++i) {
+    if (line[i] < '0' || line[i] > '9') return std::nullopt;
+  }
+  const std::size_t open = line.find(" s (", at + marker.size());
+  const std::size_t close = open == std::string::npos ? open : line.find(") from ", open);
+  if (close == std::string::npos) return std::nullopt;
+  return std::pair{std::stoull(line.substr(0, at)), line.substr(open + 4, close - open - 4)};
+}
+
 Tally tally(const std::vector<std::string>& lines) {
-  const std::regex summary(
-      R"(^(\d+) more client connection events not logged over \d+\.\d s \(([^)]*)\) from )");
   Tally t;
   for (const auto& line : lines) {
-    std::smatch m;
-    if (std::regex_search(line, m, summary)) {
+    if (const auto summary = summaryOf(line)) {
+      const std::string& kinds = summary->second;
       ++t.summaries;
-      t.summarised += std::stoull(m[1]);
-      t.summarised_connected += kindCount(m[2], "connected");
+      t.summarised += summary->first;
+      t.summarised_connected += kindCount(kinds, "connected");
       // An eviction is a close too (its own line says "closed: no request ... slot given").
-      t.summarised_closed += kindCount(m[2], "closed") + kindCount(m[2], "evicted");
-      t.summarised_refused += kindCount(m[2], "refused");
-      t.summarised_evicted += kindCount(m[2], "evicted");
+      t.summarised_closed += kindCount(kinds, "closed") + kindCount(kinds, "evicted");
+      t.summarised_refused += kindCount(kinds, "refused");
+      t.summarised_evicted += kindCount(kinds, "evicted");
     } else if (line.ends_with(" connected")) {
       ++t.connected;
     } else if (line.find(" closed: ") != std::string::npos) {
