@@ -120,6 +120,18 @@ def main():
             if top != folder and top not in BELOW[folder]:
                 problems.append(f"{rel}:{line}: includes \"{target}\"; {folder}/ may include "
                                 f"only {', '.join(sorted(BELOW[folder] | {folder}))}")
+    # The ASan build (CI stage 2) compiles tests/cell and tests/drivers with GCC 12, which rejects
+    # <regex> there (-Wmaybe-uninitialized inside libstdc++ under -Werror).
+    for d in ("cell", "drivers"):
+        for path in sorted((ROOT / "tests" / d).rglob("*")):
+            if path.suffix not in (".cpp", ".hpp"):
+                continue
+            text = path.read_text()
+            m = re.search(r"^\s*#\s*include\s*<regex>", text, re.M)
+            if m:
+                line = text.count("\n", 0, m.start()) + 1
+                problems.append(f"{path.relative_to(ROOT)}:{line}: includes <regex>, which the "
+                                "ASan build of tests/cell and tests/drivers (GCC 12) rejects")
     for p in problems:
         print(p)
     print(f"layout: {len(files)} files checked, {len(problems)} problem(s)")
@@ -139,18 +151,20 @@ def self_test():
             "namespace a {\nstruct S { int f() const { return 1; } };\n"
             "int g(int x) {\n  if (x) {\n" + body + "\n  }\n  return x;\n}\n}\n" +
             "// filler\n" * 520)
+        (ROOT / "tests" / "drivers").mkdir(parents=True)
+        (ROOT / "tests" / "drivers" / "t.cpp").write_text("#include <vector>\n#include <regex>\n")
         found = []
         import io, contextlib
         with contextlib.redirect_stdout(io.StringIO()) as out:
             code = main()
         found = out.getvalue()
     expected = ["includes \"vision/detector.hpp\"", "bad.cpp:4: function of 90 lines",
-                "614 lines"]
+                "614 lines", "t.cpp:2: includes <regex>"]
     missing = [e for e in expected if e not in found]
     if code != 1 or missing or found.count("function of") != 1:
         print("self-test failed; output was:\n" + found)
         return 1
-    print("layout self-test: wrong-way include, long function and long file detected")
+    print("layout self-test: wrong-way include, long function, long file and <regex> detected")
     return 0
 
 
