@@ -31,6 +31,7 @@ using Clock = std::chrono::steady_clock;
 constexpr std::size_t kMbapPrefix = 6;
 constexpr std::size_t kMaxAdu = 260;          // MODBUS_TCP_MAX_ADU_LENGTH
 constexpr int kClientSendBuffer = 32 * 1024;  // bytes; a reply is at most 260
+constexpr int kListenBacklog = 512;  // pending connections (the kernel caps it at somaxconn)
 constexpr std::uint8_t kFcReadHolding = 0x03;
 constexpr std::uint8_t kFcWriteSingle = 0x06;
 constexpr std::uint8_t kFcWriteMultiple = 0x10;
@@ -168,7 +169,10 @@ struct ModbusServer::Impl {
     if (mapping == nullptr) {
       throw ModbusServerError("", 0, "modbus", "cannot allocate the Modbus register mapping");
     }
-    listen_fd = modbus_tcp_listen(ctx, config.max_clients + 4);
+    // A deep accept queue: in a connect storm a short one is full whenever the PLC reconnects,
+    // its SYN is dropped and it waits a whole SYN retransmission (1 s) to get in. Queued
+    // connections cost little: the loop accepts them in order and refuses or evicts at once.
+    listen_fd = modbus_tcp_listen(ctx, kListenBacklog);
     if (listen_fd < 0) {
       const int err = errno;
       const bool in_use = err == EADDRINUSE;
