@@ -1,8 +1,6 @@
 // The report directory on disk (report_html.hpp): the overlays, the atomic write, the swaps the
 // daemon makes on accept and rollback.
-#include <fcntl.h>
 #include <sys/stat.h>
-#include <stdio.h>  // renameat2 (glibc >= 2.28)
 #include <unistd.h>
 
 #include <cerrno>
@@ -11,7 +9,6 @@
 #include <exception>
 #include <fstream>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "calibration/report_html.hpp"
@@ -33,19 +30,6 @@ std::string systemError(int error) {
   return std::strerror(error);
 }
 
-void fsyncDirectory(const fs::path& directory) {
-  const int fd = ::open(directory.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return;  // best effort: the rename itself has happened
-  static_cast<void>(::fsync(fd));
-  ::close(fd);
-}
-
-fs::path parentOf(const fs::path& directory) {
-  const fs::path absolute = fs::absolute(directory).lexically_normal();
-  const fs::path clean = absolute.has_filename() ? absolute : absolute.parent_path();
-  return clean.parent_path();
-}
-
 fs::path cleanPath(const fs::path& directory) {
   const fs::path absolute = fs::absolute(directory).lexically_normal();
   return absolute.has_filename() ? absolute : absolute.parent_path();
@@ -64,20 +48,14 @@ void removeStaleTemporaries(const fs::path& target) {
 }
 
 fs::path makeTemporaryDirectory(const fs::path& target) {
-  std::string pattern = (target.parent_path() / ("." + target.filename().string() + ".tmp-XXXXXX"))
-                            .string();
+  std::string pattern =
+      (target.parent_path() / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
   if (::mkdtemp(pattern.data()) == nullptr) {
-    throw InputError(target.string(), 0, "",
-                     "cannot be written: no temporary directory beside it (" +
-                         systemError(errno) + ")");
+    throw InputError(
+        target.string(), 0, "",
+        "cannot be written: no temporary directory beside it (" + systemError(errno) + ")");
   }
   return pattern;
-}
-
-std::string encodePng(const cv::Mat& image) {
-  std::vector<unsigned char> buffer;
-  if (!cv::imencode(".png", image, buffer, {cv::IMWRITE_PNG_COMPRESSION, 6})) return {};
-  return std::string(buffer.begin(), buffer.end());
 }
 
 OverlayFile drawOne(const figures::ReportData& data, const figures::WorstSample& w,
@@ -102,7 +80,7 @@ OverlayFile drawOne(const figures::ReportData& data, const figures::WorstSample&
       cv::resize(overlay, small, cv::Size(), f, f, cv::INTER_AREA);
       overlay = small;
     }
-    file.png = encodePng(overlay);
+    file.png = vision::encodePng(overlay, vision::PngEffort::kSmall);
     if (file.png.empty()) file.problem = "PNG encoding failed";
   } catch (const std::exception& e) {
     file.problem = std::string("the overlay could not be drawn: ") + e.what();
@@ -141,9 +119,9 @@ void checkReportTarget(const fs::path& directory) {
   const fs::path target = cleanPath(directory);
   std::error_code ec;
   if (!fs::is_directory(target.parent_path(), ec)) {
-    throw InputError(directory.string(), 0, "",
-                     "cannot be written: directory '" + target.parent_path().string() +
-                         "' does not exist");
+    throw InputError(
+        directory.string(), 0, "",
+        "cannot be written: directory '" + target.parent_path().string() + "' does not exist");
   }
   if (!fs::exists(target, ec)) return;
   if (!fs::is_directory(target, ec)) {
@@ -161,15 +139,9 @@ void writeReport(const fs::path& directory, const figures::ReportData& data) {
   removeStaleTemporaries(target);
   const fs::path temporary = makeTemporaryDirectory(target);
   try {
-    ::chmod(temporary.c_str(), 0755);  // mkdtemp makes it 0700; a report is for reading
-    writeFiles(temporary, data);
-    fsyncDirectory(temporary);
-    std::error_code ec;
-    if (fs::exists(target, ec)) {
-      swapDirectories(temporary, target);  // the old report is now at the temporary name
-    } else {
-      io::renameDurably(temporary, target);
-    }
+    ::chmod(temporary.c_str(), 0755);        // mkdtemp makes it 0700; a report is for reading
+    writeFiles(temporary, data);             // each file written and its directory flushed
+    io::exchangeDurably(temporary, target);  // an old report is now at the temporary name
   } catch (...) {
     std::error_code ec;
     fs::remove_all(temporary, ec);
@@ -177,35 +149,6 @@ void writeReport(const fs::path& directory, const figures::ReportData& data) {
   }
   std::error_code ec;
   fs::remove_all(temporary, ec);
-}
-
-void swapDirectories(const fs::path& from, const fs::path& to) {
-  std::error_code ec;
-  const bool has_from = fs::exists(from, ec);
-  const bool has_to = fs::exists(to, ec);
-  if (!has_from && !has_to) return;
-  if (has_from && has_to) {
-    if (::renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), RENAME_EXCHANGE) != 0) {
-      throw InputError(from.string(), 0, "",
-                       "cannot be exchanged with " + to.string() + ": " + systemError(errno));
-    }
-    fsyncDirectory(parentOf(to));
-    if (parentOf(from) != parentOf(to)) fsyncDirectory(parentOf(from));
-    return;
-  }
-  if (has_from) {
-    io::renameDurably(from, to);
-  } else {
-    io::renameDurably(to, from);
-  }
-}
-
-void removeDirectory(const fs::path& directory) {
-  std::error_code ec;
-  fs::remove_all(directory, ec);
-  if (ec) {
-    throw InputError(directory.string(), 0, "", "cannot be removed: " + ec.message());
-  }
 }
 
 }  // namespace pickcell::calibration::report_html

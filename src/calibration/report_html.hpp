@@ -50,14 +50,4 @@ void writeReport(const std::filesystem::path& directory, const figures::ReportDa
 /// Whether `directory` holds a report pickcell wrote (its index.html says so).
 bool isReportDirectory(const std::filesystem::path& directory);
 
-/// Moves `from` to `to` so that either both or neither changed: when both exist they are
-/// exchanged in one rename, when only one exists it is renamed to the other name (the other
-/// name is then absent), when neither exists nothing happens. The parent is flushed. Throws
-/// pickcell::InputError naming both.
-void swapDirectories(const std::filesystem::path& from, const std::filesystem::path& to);
-
-/// Removes `directory` and everything in it; nothing when it does not exist. Throws
-/// pickcell::InputError naming it.
-void removeDirectory(const std::filesystem::path& directory);
-
 }  // namespace pickcell::calibration::report_html

@@ -6,14 +6,13 @@
 #include <fstream>
 #include <sstream>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "calibration/dataset.hpp"
 #include "calibration/report.hpp"
 #include "io/atomic_file.hpp"
 #include "io/errors.hpp"
 #include "io/json_write.hpp"
 #include "io/yaml_write.hpp"
+#include "vision/image_io.hpp"
 
 namespace pickcell::cell {
 namespace {
@@ -120,13 +119,11 @@ std::string CaptureSet::posesText() const {
 
 void CaptureSet::append(const cv::Mat& image, const geometry::Transform& base_T_flange) {
   const std::string name = imageName(poses_.size() + 1);
-  std::vector<unsigned char> png;
-  // Level 1: a fifth of the default's encode time for a few percent more bytes.
-  if (image.empty() || !cv::imencode(".png", image, png, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
+  const std::string png = vision::encodePng(image, vision::PngEffort::kFast);
+  if (png.empty()) {
     throw InputError((directory_ / name).string(), 0, "", "the image could not be encoded");
   }
-  io::writeFileAtomically(directory_ / name,
-                          std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  io::writeFileAtomically(directory_ / name, png);
   poses_.push_back(base_T_flange);
   images_.push_back(name);
   try {

@@ -3,10 +3,10 @@
 #include <cstdio>
 
 #include "cell/commissioning.hpp"
-#include "calibration/report_html.hpp"
 #include "cell/locate.hpp"
 #include "cell/solve_worker.hpp"
 #include "cell/workspace.hpp"
+#include "io/atomic_file.hpp"
 #include "io/errors.hpp"
 
 namespace pickcell::cell {
@@ -28,12 +28,11 @@ std::string poseText(const geometry::Transform& pose) {
 // accept: the active report becomes the previous one and the solve's pending report the active
 // one, as the calibration files move. Not fatal: the calibration is in service either way.
 std::string promoteReport(const std::filesystem::path& state_directory) {
-  namespace report_html = calibration::report_html;
   const ReportDirectories dirs = reportDirectories(state_directory);
   try {
-    report_html::removeDirectory(dirs.previous);
-    report_html::swapDirectories(dirs.active, dirs.previous);  // previous is absent: a rename
-    report_html::swapDirectories(dirs.pending, dirs.active);
+    io::removeTree(dirs.previous);
+    io::exchangeDurably(dirs.active, dirs.previous);  // previous is absent: a rename
+    io::exchangeDurably(dirs.pending, dirs.active);
   } catch (const InputError& e) {
     return e.what();
   }
@@ -45,7 +44,7 @@ std::string promoteReport(const std::filesystem::path& state_directory) {
 std::string swapReports(const std::filesystem::path& state_directory) {
   const ReportDirectories dirs = reportDirectories(state_directory);
   try {
-    calibration::report_html::swapDirectories(dirs.previous, dirs.active);
+    io::exchangeDurably(dirs.previous, dirs.active);
   } catch (const InputError& e) {
     return e.what();
   }

@@ -6,6 +6,7 @@
 #include "calibration/dataset.hpp"
 #include "calibration/report_figures.hpp"
 #include "calibration/report_html.hpp"
+#include "io/atomic_file.hpp"
 
 namespace pickcell::cell {
 namespace {
@@ -42,7 +43,7 @@ SolveOutcome runSolve(const SolveJob& job) {
   const auto start = std::chrono::steady_clock::now();
   SolveOutcome out;
   try {
-    if (!job.report_directory.empty()) calibration::report_html::removeDirectory(job.report_directory);
+    if (!job.report_directory.empty()) io::removeTree(job.report_directory);
     const calibration::Dataset dataset = calibration::loadDataset(job.dataset);
     out.solve = calibration::solveDataset(dataset, calibration::defaultIntrinsicsMode(dataset),
                                           job.threads, job.cancel);

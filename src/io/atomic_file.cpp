@@ -1,6 +1,7 @@
 #include "io/atomic_file.hpp"
 
 #include <fcntl.h>
+#include <stdio.h>  // renameat2 (glibc >= 2.28)
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -181,6 +182,31 @@ void renameDurably(const fs::path& from, const fs::path& to) {
   const fs::path to_dir = to.has_parent_path() ? to.parent_path() : fs::path(".");
   syncDirectory(to_dir, where);
   if (from_dir != to_dir) syncDirectory(from_dir, where);
+}
+
+void exchangeDurably(const fs::path& a, const fs::path& b) {
+  std::error_code ec;
+  const bool has_a = fs::exists(a, ec);
+  const bool has_b = fs::exists(b, ec);
+  if (!has_a && !has_b) return;
+  if (!has_a || !has_b) {
+    has_a ? renameDurably(a, b) : renameDurably(b, a);
+    return;
+  }
+  const std::string where = a.string() + " <-> " + b.string();
+  if (::renameat2(AT_FDCWD, a.c_str(), AT_FDCWD, b.c_str(), RENAME_EXCHANGE) != 0) {
+    cannotWrite(where, "exchange failed: " + errorText());
+  }
+  const fs::path a_dir = a.has_parent_path() ? a.parent_path() : fs::path(".");
+  const fs::path b_dir = b.has_parent_path() ? b.parent_path() : fs::path(".");
+  syncDirectory(b_dir, where);
+  if (a_dir != b_dir) syncDirectory(a_dir, where);
+}
+
+void removeTree(const fs::path& path) {
+  std::error_code ec;
+  fs::remove_all(path, ec);
+  if (ec) throw InputError(path.string(), 0, "", "cannot be removed: " + ec.message());
 }
 
 void createDirectoriesDurably(const fs::path& directory) {

@@ -27,6 +27,16 @@ void writeFileAtomically(const std::filesystem::path& path, std::string_view con
 /// then nothing was renamed.
 void renameDurably(const std::filesystem::path& from, const std::filesystem::path& to);
 
+/// Exchanges `a` and `b` (files or directories) so that both or neither changed: when both exist
+/// in one rename (renameat2 RENAME_EXCHANGE), when only one exists it is renamed to the other
+/// name, when neither exists nothing happens. The parent directories are flushed. Throws
+/// pickcell::InputError naming both; then nothing was moved.
+void exchangeDurably(const std::filesystem::path& a, const std::filesystem::path& b);
+
+/// Removes `path` and, for a directory, everything in it; nothing when it does not exist. Throws
+/// pickcell::InputError naming it.
+void removeTree(const std::filesystem::path& path);
+
 /// Creates `directory` and its missing parents, flushing each parent so they survive a power
 /// loss. Does nothing for an existing directory. Throws pickcell::InputError naming it.
 void createDirectoriesDurably(const std::filesystem::path& directory);

@@ -90,6 +90,12 @@ std::string recordOverlayName(std::uint64_t id) {
   return idText(id) + ".overlay.png";
 }
 
+std::optional<std::uint64_t> recordJsonId(const std::string& file_name) {
+  const auto parsed = parseName(file_name);
+  if (!parsed || parsed->part != Part::kJson) return std::nullopt;
+  return parsed->id;
+}
+
 RecordRing::RecordRing(fs::path directory, RingLimits limits, WriteFile write)
     : directory_(std::move(directory)), limits_(limits), write_(std::move(write)) {
   if (!write_) write_ = io::writeFileAtomically;

@@ -16,6 +16,7 @@
 #include <deque>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -34,6 +35,8 @@ struct RingLimits {
 std::string recordJsonName(std::uint64_t id);
 std::string recordImageName(std::uint64_t id);
 std::string recordOverlayName(std::uint64_t id);
+/// The id of a record's JSON file name ("00000042.json"), nullopt for any other name.
+std::optional<std::uint64_t> recordJsonId(const std::string& file_name);
 
 class RecordRing {
  public:

@@ -11,9 +11,8 @@
 #include <exception>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "io/errors.hpp"
+#include "vision/image_io.hpp"
 
 namespace pickcell::service {
 namespace {
@@ -25,18 +24,12 @@ std::string commandText(std::uint16_t code) {
   return "command " + std::to_string(code);
 }
 
-// Fast PNG: the worker encodes two full frames per kept record and must keep up. zlib level 1;
-// for the grey camera image Huffman coding alone, which is both faster and smaller there (sensor
-// noise leaves little for string matching); the overlay's flat marks and band do gain from it.
-std::string pngBytes(const cv::Mat& image, bool huffman_only) {
-  std::vector<unsigned char> buffer;
-  const std::vector<int> params = {
-      cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY,
-      huffman_only ? cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY : cv::IMWRITE_PNG_STRATEGY_DEFAULT};
-  if (!cv::imencode(".png", image, buffer, params)) {
-    throw std::runtime_error("PNG encoding failed");
-  }
-  return std::string(buffer.begin(), buffer.end());
+// Fast PNG: the worker encodes two full frames per kept record and must keep up. The grey camera
+// image in Huffman coding alone; the overlay's flat marks and band do gain from string matching.
+std::string pngBytes(const cv::Mat& image, vision::PngEffort effort) {
+  std::string png = vision::encodePng(image, effort);
+  if (png.empty()) throw std::runtime_error("PNG encoding failed");
+  return png;
 }
 
 // The overlay band's first line after the result name.
@@ -83,26 +76,13 @@ std::string calibrationId(const cell::CellCalibration& calibration) {
   return text;
 }
 
-std::string utcText(std::chrono::system_clock::time_point time) {
-  const auto ms =
-      std::chrono::duration_cast<std::chrono::milliseconds>(time.time_since_epoch()).count();
-  const std::time_t seconds = static_cast<std::time_t>(ms / 1000 - (ms % 1000 < 0 ? 1 : 0));
-  std::tm utc{};
-  ::gmtime_r(&seconds, &utc);
-  char text[80];
-  std::snprintf(text, sizeof text, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", utc.tm_year + 1900,
-                utc.tm_mon + 1, utc.tm_mday, utc.tm_hour, utc.tm_min, utc.tm_sec,
-                static_cast<int>(((ms % 1000) + 1000) % 1000));
-  return text;
-}
-
 io::Document recordDocument(const RecordInput& input, geometry::PoseConvention convention) {
   const cell::CycleOutcome& o = input.outcome;
   const cell::CycleResult& r = o.result;
   io::Document doc;
   doc["format"] = "pickcell-record-1";
   doc["id"] = nullptr;
-  doc["time"] = utcText(input.time);
+  doc["time"] = utcTimestamp(input.time);
   doc["request_id"] = r.response_id;
   doc["command"] = commandText(r.command);
   doc["command_code"] = r.command;
@@ -260,10 +240,10 @@ void CycleRecords::writeRecord(const Queued& queued) {
   std::string overlay_png;
   if (queued.holds_frame) {  // submit() kept it: the record keeps its images
     try {
-      image_png = pngBytes(input.view->image, true);
+      image_png = pngBytes(input.view->image, vision::PngEffort::kFastHuffman);
       const vision::OverlayText text{doc["result"].get<std::string>(), overlayFacts(input.outcome),
                                      input.outcome.detail, success};
-      overlay_png = pngBytes(vision::drawOverlay(*input.view, text), false);
+      overlay_png = pngBytes(vision::drawOverlay(*input.view, text), vision::PngEffort::kFast);
     } catch (const std::exception& e) {
       doc["image_note"] = std::string("not kept: ") + e.what();  // the record without them
     }

@@ -54,8 +54,6 @@ struct RecordInput {
 /// they could not be made).
 io::Document recordDocument(const RecordInput& input, geometry::PoseConvention convention);
 
-/// UTC with milliseconds, e.g. "2024-05-01T12:34:56.789Z".
-std::string utcText(std::chrono::system_clock::time_point time);
 
 struct RecordsOptions {
   std::filesystem::path directory;  ///< <state_directory>/records

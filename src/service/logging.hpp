@@ -81,7 +81,8 @@ class Logger {
 /// "<N>" for a level: the journald / sd-daemon(3) priority prefix.
 std::string priorityPrefix(LogLevel level);
 
-/// "2025-06-01T09:14:03.512Z": the text output's time stamp, UTC.
+/// "2025-06-01T09:14:03.512Z" (UTC, milliseconds): the text output's time stamp and a cycle
+/// record's time.
 std::string utcTimestamp(std::chrono::system_clock::time_point when);
 
 }  // namespace pickcell::service

@@ -1,32 +1,17 @@
 #include "service/record_files.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <fstream>
 #include <optional>
 #include <sstream>
-#include <string_view>
 #include <system_error>
 
 #include "io/errors.hpp"
+#include "service/cycle_record_ring.hpp"
 
 namespace pickcell::service {
-namespace {
 
 namespace fs = std::filesystem;
-
-// The id of a record file: 8 or more digits then ".json" (the images are 8 digits + ".png").
-std::optional<std::uint64_t> recordId(const std::string& name) {
-  constexpr std::string_view kSuffix = ".json";
-  if (name.size() < 8 + kSuffix.size() || !name.ends_with(kSuffix)) return std::nullopt;
-  const std::size_t digits = name.size() - kSuffix.size();
-  std::uint64_t id = 0;
-  const auto [end, ec] = std::from_chars(name.data(), name.data() + digits, id);
-  if (ec != std::errc() || end != name.data() + digits) return std::nullopt;
-  return id;
-}
-
-}  // namespace
 
 fs::path recordsDirectory(const std::string& given) {
   std::error_code ec;
@@ -42,7 +27,7 @@ std::vector<RecordFile> readRecordFiles(const fs::path& dir, std::vector<std::st
   std::vector<RecordFile> records;
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    const auto id = recordId(entry.path().filename().string());
+    const auto id = recordJsonId(entry.path().filename().string());
     if (!id || !entry.is_regular_file(ec)) continue;
     std::ifstream in(entry.path(), std::ios::binary);
     std::ostringstream text;

@@ -7,6 +7,7 @@
 #include <limits>
 #include <mutex>
 #include <system_error>
+#include <vector>
 
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -175,5 +176,18 @@ cv::Mat decodeGrayImage(const std::string& bytes, const fs::path& path) {
 }
 
 cv::Mat loadGrayImage(const fs::path& path) { return decodeGrayImage(readImageFile(path), path); }
+
+std::string encodePng(const cv::Mat& image, PngEffort effort) {
+  const int level = effort == PngEffort::kSmall ? 6 : 1;
+  const int strategy = effort == PngEffort::kFastHuffman ? cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY
+                                                         : cv::IMWRITE_PNG_STRATEGY_DEFAULT;
+  std::vector<unsigned char> buffer;
+  if (image.empty() ||
+      !cv::imencode(".png", image, buffer,
+                    {cv::IMWRITE_PNG_COMPRESSION, level, cv::IMWRITE_PNG_STRATEGY, strategy})) {
+    return {};
+  }
+  return std::string(buffer.begin(), buffer.end());
+}
 
 }  // namespace pickcell::vision

@@ -33,6 +33,15 @@ cv::Mat decodeGrayImage(const std::string& bytes, const std::filesystem::path& p
 /// readImageFile() then decodeGrayImage().
 cv::Mat loadGrayImage(const std::filesystem::path& path);
 
+/// How hard PNG encoding works. kFast: zlib level 1, a fifth of the default's time for a few
+/// percent more bytes. kFastHuffman: level 1 with Huffman coding only, faster and smaller on
+/// camera frames (sensor noise leaves little for string matching). kSmall: level 6, for files
+/// kept long and read over a network (reports).
+enum class PngEffort { kFast, kFastHuffman, kSmall };
+
+/// The PNG file of `image` (8-bit, 1 or 3 channels); empty when it cannot be encoded.
+std::string encodePng(const cv::Mat& image, PngEffort effort);
+
 /// A sample layout in words: "8-bit unsigned, 1 channel", "64-bit float, 2 channels".
 std::string layoutText(int depth_bits, bool is_float, bool is_signed, int channels);
 

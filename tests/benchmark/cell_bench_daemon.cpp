@@ -15,8 +15,8 @@
 #include <stdexcept>
 #include <thread>
 
-#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
 
 #include "cell/register_map.hpp"
 
@@ -26,17 +26,6 @@ namespace fs = std::filesystem;
 using cell::reg::kRequestId;
 using cell::reg::kResultBase;
 using cell::reg::kResultEnd;
-
-double ms(Clock::duration d) {
-  return std::chrono::duration<double, std::milli>(d).count();
-}
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(p / 100.0 * static_cast<double>(v.size() - 1) + 0.5);
-  return v[std::min(i, v.size() - 1)];
-}
 
 int freePort() {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);

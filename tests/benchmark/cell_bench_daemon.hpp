@@ -12,13 +12,10 @@
 
 #include <modbus/modbus.h>
 
+#include "bench_stats.hpp"
+
 namespace pickcell::bench {
 
-using Clock = std::chrono::steady_clock;
-
-double ms(Clock::duration d);
-/// Nearest-rank percentile (p in 0..100) of v; 0 for none.
-double percentile(std::vector<double> v, double p);
 int freePort();
 long vmRssKb(pid_t pid);
 

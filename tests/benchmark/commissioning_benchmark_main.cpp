@@ -33,8 +33,7 @@
 #include <thread>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
-
+#include "bench_stats.hpp"
 #include "calibration/pose_plan.hpp"
 #include "cell/commissioning.hpp"
 #include "cell/register_bank.hpp"
@@ -43,6 +42,7 @@
 #include "cell/word_codec.hpp"
 #include "service/daemon_config.hpp"
 #include "sim/sim_scene.hpp"
+#include "vision/image_io.hpp"
 
 namespace {
 
@@ -51,20 +51,12 @@ namespace calibration = pickcell::calibration;
 namespace cell = pickcell::cell;
 namespace geometry = pickcell::geometry;
 namespace reg = pickcell::cell::reg;
-using Clock = std::chrono::steady_clock;
+using pickcell::bench::Clock;
 using pickcell::geometry::Transform;
 using pickcell::service::DaemonConfig;
 
-double ms(Clock::duration d) {
-  return std::chrono::duration<double, std::milli>(d).count();
-}
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(p / 100.0 * static_cast<double>(v.size() - 1) + 0.5);
-  return v[std::min(i, v.size() - 1)];
-}
+using pickcell::bench::ms;
+using pickcell::bench::percentile;
 
 /// "p50 x  p99 y  max z" with `unit`, `decimals` after the point.
 std::string spread(const std::vector<double>& v, int decimals, const char* unit) {
@@ -168,7 +160,7 @@ class PreparedFrames : public cell::FrameSource {
 
 struct CaptureTimes {
   std::vector<double> answer_ms, grab_ms, detect_ms, pnp_ms, rest_ms;
-  std::vector<double> png_ms;  ///< cv::imencode alone, as CaptureSet encodes, on a few frames
+  std::vector<double> png_ms;  ///< PNG encoding alone, as CaptureSet encodes, on a few frames
   std::vector<double> image_bytes;
   int failed = 0;
   double render_s = 0;  ///< rendering the frames beforehand (not part of any answer)
@@ -205,9 +197,9 @@ CaptureTimes recordCaptures(const DaemonConfig& config, const fs::path& state_di
   for (const auto& base_T_flange : poses) images.push_back(scene.nextFlange(base_T_flange).image);
   times.render_s = ms(Clock::now() - render_start) / 1000;
   for (std::size_t i = 0; i < std::min<std::size_t>(images.size(), 20); ++i) {
-    std::vector<unsigned char> png;
     const auto encode_start = Clock::now();
-    cv::imencode(".png", images[i], png, {cv::IMWRITE_PNG_COMPRESSION, 1});
+    [[maybe_unused]] const std::string png = pickcell::vision::encodePng(
+        images[i], pickcell::vision::PngEffort::kFast);  // as CaptureSet
     times.png_ms.push_back(ms(Clock::now() - encode_start));
   }
   const auto& lens = config.camera.sim.intrinsics;
@@ -254,7 +246,7 @@ void printCaptures(const CaptureTimes& t, std::size_t poses) {
   std::printf("     PnP          %s\n", spread(t.pnp_ms, 1, "ms").c_str());
   std::printf("     rest         %s  (PNG, atomic writes, suggestion)\n",
               spread(t.rest_ms, 1, "ms").c_str());
-  std::printf("     PNG alone    %s  (cv::imencode level 1, %zu frames)\n",
+  std::printf("     PNG alone    %s  (PNG, zlib level 1, %zu frames)\n",
               spread(t.png_ms, 1, "ms").c_str(), t.png_ms.size());
   std::printf("   grab %s; image file p50 %.0f bytes, max %.0f bytes\n",
               spread(t.grab_ms, 3, "ms").c_str(), percentile(t.image_bytes, 50),

@@ -5,12 +5,11 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "cell_bench_daemon.hpp"
 #include "io/atomic_file.hpp"
 #include "service/cycle_record_ring.hpp"
 #include "vision/detector.hpp"
+#include "vision/image_io.hpp"
 #include "vision/overlay.hpp"
 #include "vision/pnp.hpp"
 
@@ -20,14 +19,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The daemon's encoding: fastest zlib level; the grey image Huffman-only.
+// The daemon's encoding (service/cycle_records.cpp): the grey image Huffman-only.
 std::string png(const cv::Mat& image, bool huffman_only) {
-  std::vector<unsigned char> buffer;
-  cv::imencode(".png", image, buffer,
-               {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY,
-                huffman_only ? cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY
-                             : cv::IMWRITE_PNG_STRATEGY_DEFAULT});
-  return std::string(buffer.begin(), buffer.end());
+  return vision::encodePng(
+      image, huffman_only ? vision::PngEffort::kFastHuffman : vision::PngEffort::kFast);
 }
 
 // A record of the size the daemon writes (about 1 kB).

@@ -184,23 +184,6 @@ TEST(ReportHtml, WritesTheWholeDirectoryAndReplacesOnlyAReport) {
   EXPECT_THROW(report_html::checkReportTarget(out / "missing" / "report"), InputError);
 }
 
-TEST(ReportHtml, SwapDirectoriesExchangesOrRenames) {
-  TempDir t;
-  t.write("a/file", "a");
-  t.write("b/file", "b");
-  report_html::swapDirectories(t / "a", t / "b");
-  std::ifstream a(t / "a" / "file");
-  std::string text;
-  a >> text;
-  EXPECT_EQ(text, "b");
-  report_html::removeDirectory(t / "b");
-  report_html::swapDirectories(t / "a", t / "b");  // only one: renamed
-  EXPECT_FALSE(fs::exists(t / "a"));
-  EXPECT_TRUE(fs::exists(t / "b" / "file"));
-  report_html::swapDirectories(t / "x", t / "y");  // neither: nothing
-  EXPECT_FALSE(fs::exists(t / "y"));
-}
-
 TEST(CalibrationFileProvenance, RoundTripsAndOldFilesLoadWithoutIt) {
   const Solved& s = solved();
   CalibrationRecord record = s.solve.record;

@@ -218,5 +218,23 @@ TEST(AtomicFile, TemporaryNamePrefix) {
   EXPECT_EQ(temporaryNamePrefix("poses.csv"), ".poses.csv.tmp-");
 }
 
+TEST(ExchangeDurably, ExchangesBothRenamesOneAndLeavesNeither) {
+  TempDir t;
+  t.write("a/file", "a");
+  t.write("b/file", "b");
+  exchangeDurably(t / "a", t / "b");
+  EXPECT_EQ(readText(t / "a" / "file"), "b");
+  EXPECT_EQ(readText(t / "b" / "file"), "a");
+  removeTree(t / "b");
+  EXPECT_FALSE(fs::exists(t / "b"));
+  exchangeDurably(t / "a", t / "b");  // only one: renamed
+  EXPECT_FALSE(fs::exists(t / "a"));
+  EXPECT_EQ(readText(t / "b" / "file"), "b");
+  exchangeDurably(t / "x", t / "y");  // neither: nothing
+  EXPECT_FALSE(fs::exists(t / "x"));
+  EXPECT_FALSE(fs::exists(t / "y"));
+  removeTree(t / "missing");  // nothing to remove: no error
+}
+
 }  // namespace
 }  // namespace pickcell::io
