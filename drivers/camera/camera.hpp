@@ -69,6 +69,9 @@ struct CameraInfo {
   int height = 0;
   std::string pixel_format;  ///< as configured on the device, e.g. "Mono8"
   double exposure_us = 0;    ///< read back from the device; 0 if not applicable
+  /// The frames are a fixed sequence (the file camera's images): every grab uses one up, so
+  /// nothing may grab just to test the device (a replay would silently skip an image).
+  bool finite_sequence = false;
 };
 
 /// A device that cannot be opened or configured (not found, feature refused). Thrown only at

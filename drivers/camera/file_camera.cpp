@@ -94,7 +94,9 @@ GrabResult FileCamera::grab(std::chrono::milliseconds /*timeout*/) {
 }
 
 CameraInfo FileCamera::info() const {
-  return {"file", config_.path.string(), "", width_, height_, "Mono8", 0};
+  CameraInfo info{"file", config_.path.string(), "", width_, height_, "Mono8", 0};
+  info.finite_sequence = true;  // the constructor has checked the images instead of a probe grab
+  return info;
 }
 
 }  // namespace pickcell::camera

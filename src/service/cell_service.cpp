@@ -250,9 +250,7 @@ CellService::CellService(const DaemonConfig& config, Logger& log, Notifier& noti
     status_feed_->setRecordsSource([records = records_.get()] { return recordsStatus(*records); });
   }
   cell::ControllerOptions controller_options;
-  // The file camera's constructor has checked its images; a start-up grab would use the first
-  // one up, and a replay over a directory would silently skip it.
-  controller_options.probe_camera_at_start = config.camera.driver != camera::DriverKind::kFile;
+  controller_options.probe_camera_at_start = !info.finite_sequence;
   controller_ = std::make_unique<cell::CellController>(*bank_, *commissioning_, controllerHooks(),
                                                        controller_options);
   http_ = openStatusServer(statusServerSettings(config_), *status_feed_, log_);

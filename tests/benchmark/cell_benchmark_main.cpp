@@ -385,7 +385,10 @@ int main(int argc, char** argv) {
   const int exit_off = off.stop();
 
   memoryPhase(on, plc_on, o, m_on, rss_ready_on);
+  // The counts below add up to the requests only once the writer has caught up.
+  const double drained = waitForWriter(on, page, m_on.requests);
   printRecords(on, page, m_on.requests);
+  std::printf("   (counted after the writer caught up: %.1f s after the last answer)\n", drained);
   std::printf("   load average at end %s\n", loadAverage().c_str());
   const int exit_on = on.stop();
   std::printf("   daemon exit codes: records off %d, records on %d\n", exit_off, exit_on);

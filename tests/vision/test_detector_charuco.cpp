@@ -182,7 +182,7 @@ TEST(DetectorCharuco, EveryCornerWithinATenthOfAPixel) {
   double slowest_ms = 0;
   double rms_sum = 0;
   int corners = 0;
-  for (const double k1 : {-0.3, -0.12, 0.0, 0.2}) {
+  for (const double k1 : {-0.3, -0.12, 0.0, 0.3}) {
     const CameraIntrinsics camera = lens(k1);
     const sim::PixelRayGrid rays(camera);
     for (const bool light_on_dark : {false, true}) {
@@ -211,7 +211,7 @@ TEST(DetectorCharuco, EveryCornerWithinATenthOfAPixel) {
     }
   }
   std::printf(
-      "[ report ] charuco 8 x 11, 40 views (k1 -0.3..+0.2, tilt <= 40 deg, both "
+      "[ report ] charuco 8 x 11, 40 views (k1 -0.3..+0.3, tilt <= 40 deg, both "
       "polarities): %d corners, RMS error %.3f px, worst %.3f px; slowest detection "
       "%.0f ms (1920 x 1200)\n",
       corners, std::sqrt(rms_sum / 40), worst, slowest_ms);

@@ -162,7 +162,7 @@ TEST(DetectorCharucoHard, AgainstOpenCvsPlainPipeline) {
   inverted.light_on_dark = true;
   const std::vector<Condition> conditions = {
       {"barrel k1 -0.3, filling the frame", lens(1100, -0.3), plain(), filling(230)},
-      {"pincushion k1 +0.2, filling the frame", lens(1100, 0.2), plain(), filling(290)},
+      {"pincushion k1 +0.3, filling the frame", lens(1100, 0.3), plain(), filling(290)},
       {"low contrast (40 grey levels)", lens(1000, -0.12), low, ordinary(), 1.0},
       {"blur 1.6 px, noise 7", lens(1000, -0.12), rough, ordinary(), 1.0},
       {"light-on-dark", lens(1000, -0.05), inverted, ordinary()},

@@ -90,7 +90,7 @@ TEST(DetectorHard, StrongBarrelAndPincushionDistortion) {
     double scale;  // distance factor: a pincushion lens stretches the board's corners outwards
   };
   for (const Lens& l : {Lens{"barrel k1 -0.3, filling the frame", -0.3, 1.0},
-                        Lens{"pincushion k1 +0.2, filling the frame", 0.2, 1.25}}) {
+                        Lens{"pincushion k1 +0.3, filling the frame", 0.3, 1.25}}) {
     for (const TargetSpec& t :
          {chessboard(), fineChessboard(), asymmetric(), symmetric(), fineCircles()}) {
       // About 80 % of the image width (the chessboards' squares: 275 and 285 mm).
@@ -154,7 +154,7 @@ double globalResidualRatio(const std::vector<Vector2d>& image, const TargetSpec&
 TEST(DetectorLayout, DistortedTruthFitsAndCorruptedLayoutsDoNot) {
   double worst_true = 0;
   double best_corrupt = std::numeric_limits<double>::infinity();
-  for (const double k1 : {-0.3, 0.2}) {
+  for (const double k1 : {-0.3, 0.2, 0.3}) {
     const CameraIntrinsics camera = lens(1100.0, k1);
     for (const TargetSpec& t :
          {chessboard(), fineChessboard(), asymmetric(), symmetric(), fineCircles()}) {

@@ -101,6 +101,7 @@ TEST(CameraConfig, SimPosesFromBaseFramesAreComposedIntoTheCamera) {
   const GrabResult r = camera->grab(std::chrono::milliseconds(100));
   ASSERT_TRUE(r.ok()) << r.message;
   EXPECT_EQ(camera->info().driver, "sim");
+  EXPECT_FALSE(camera->info().finite_sequence);  // a start-up probe grab loses nothing
   EXPECT_EQ(r.image.cols, 512);
 }
 

@@ -35,6 +35,8 @@ TEST(FileCamera, SingleFileGivesTheSameFrameEveryGrab) {
   }
   EXPECT_EQ(camera.info().width, 40);
   EXPECT_EQ(camera.info().height, 30);
+  // Every grab uses an image up: the daemon must not grab one to test the camera.
+  EXPECT_TRUE(camera.info().finite_sequence);
 }
 
 TEST(FileCamera, DirectoryInNameOrderWrapsAroundAndConvertsToGrey) {
