@@ -37,7 +37,8 @@ pickcell_test_module(test_cell cell pickcell_cell pickcell_sim)
 pickcell_test_module(test_service service pickcell_service pickcell_sim PkgConfig::HTTPLIB)
 pickcell_test_module(test_cli cli pickcell_cli pickcell_sim PkgConfig::HTTPLIB)
 add_dependencies(test_service pickcell)
-add_dependencies(test_cli pickcell)
+target_compile_definitions(test_cli PRIVATE PICKCELL_SYNTH_BINARY="$<TARGET_FILE:pickcell-synth>")
+add_dependencies(test_cli pickcell pickcell-synth)
 
 # Driver tests: the real Modbus/TCP server against real clients (libmodbus, pymodbus) on
 # 127.0.0.1 with ephemeral ports; the test is the PLC, so it may call libmodbus itself.

@@ -30,6 +30,11 @@ using Clock = std::chrono::steady_clock;
 // MBAP header: transaction id (2), protocol id (2, always 0), length (2, bytes after it), unit (1).
 constexpr std::size_t kMbapPrefix = 6;
 constexpr std::size_t kMaxAdu = 260;          // MODBUS_TCP_MAX_ADU_LENGTH
+// An FC16 whose byte count says 2 x 124..127 registers is longer than an ADU may be (up to the
+// header, function, address, quantity, byte count and 255 data bytes), yet its length field and
+// byte count agree: it is a request with a quantity out of range, answered with exception 03.
+constexpr std::size_t kFc16ByteCountAt = 12;  // offset of the byte count in an FC16 ADU
+constexpr std::size_t kMaxFc16Frame = kFc16ByteCountAt + 1 + 255;
 constexpr int kClientSendBuffer = 32 * 1024;  // bytes; a reply is at most 260
 constexpr int kListenBacklog = 512;  // pending connections (the kernel caps it at somaxconn)
 constexpr std::uint8_t kFcReadHolding = 0x03;
@@ -38,6 +43,13 @@ constexpr std::uint8_t kFcWriteMultiple = 0x10;
 
 std::uint16_t be16(const std::uint8_t* p) {
   return static_cast<std::uint16_t>((std::uint16_t{p[0]} << 8) | p[1]);
+}
+
+// An ADU longer than kMaxAdu that is still well formed: an FC16 whose length field and byte
+// count agree. `size` bytes from `adu` are buffered.
+bool isOversizedFc16(const std::uint8_t* adu, std::size_t size) {
+  return size > kFc16ByteCountAt && size <= kMaxFc16Frame && adu[7] == kFcWriteMultiple &&
+         size == kFc16ByteCountAt + 1 + adu[kFc16ByteCountAt];
 }
 
 std::string errnoText(int err) {
@@ -340,11 +352,14 @@ struct ModbusServer::Impl {
       // A TCP stream cannot be resynchronised after garbage: close it, the client reconnects.
       // A function code with bit 0x80 set is an exception response, never a request; libmodbus
       // would answer it with a frame a client reads as a normal reply, so close instead.
-      if (protocol != 0 || length < 2 || kMbapPrefix + length > kMaxAdu || (adu[7] & 0x80) != 0) {
+      const std::size_t size = kMbapPrefix + length;
+      const bool oversized = size > kMaxAdu;
+      if (protocol != 0 || length < 2 || (adu[7] & 0x80) != 0 ||
+          (oversized && (adu[7] != kFcWriteMultiple || size > kMaxFc16Frame))) {
         return Drop::kBadFrame;
       }
-      const std::size_t size = kMbapPrefix + length;
       if (client.buffer.size() - used < size) break;  // partial frame: wait for the rest
+      if (oversized && !isOversizedFc16(adu, size)) return Drop::kBadFrame;
       if (!answer(client.fd, adu, size)) return Drop::kSendFailed;
       used += size;
       client.last_request = now;

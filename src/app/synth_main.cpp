@@ -1,4 +1,5 @@
 // pickcell-synth: writes a synthetic cell's calibration and validation datasets with known truth.
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cstdint>
@@ -13,6 +14,7 @@
 
 #include "io/command_line.hpp"
 #include "io/errors.hpp"
+#include "sim/render.hpp"
 #include "sim/synth_cell.hpp"
 #include "vision/target.hpp"
 
@@ -35,7 +37,9 @@ const CommandSpec& spec() {
        {"samples", "N", "calibration samples (default 168)"},
        {"validation", "N", "validation samples, recorded with exact poses (default 20)"},
        {"seed", "S", "random seed; same seed and options, same files (default 1)"},
-       {"outliers", "N", "gross pose outliers among the calibration samples (default 3)"},
+       {"outliers", "N",
+        "gross pose outliers among the calibration samples (default 3, or a third of --samples "
+        "when that is fewer)"},
        {"robot-noise-mm", "X", "robot translation noise, 1 sigma per axis (default 0.1)"},
        {"robot-noise-deg", "X", "robot rotation noise, 1 sigma per axis (default 0.02)"},
        {"image-noise", "X", "image noise, grey levels 1 sigma (default 2)"},
@@ -47,7 +51,10 @@ const CommandSpec& spec() {
        {"k1", "X", "the true lens's radial distortion k1 in [-1, 1] (default k1=-0.1)"},
        {"distance-mm", "X", "working distance camera to board (default 1000)"},
        {"mount", "M", "eye_to_hand or eye_in_hand (default eye_to_hand)"},
-       {"threads", "N", "image workers, 0 = all cores (default 0)"}},
+       {"threads", "N", "image workers, 0 = all cores (default 0)"},
+       {"force", "",
+        "replace DIR as a whole when it holds an earlier set (its truth.yaml); without it DIR "
+        "must be new or empty"}},
       {},
       {{"0", "the datasets were written"},
        {"1", "they could not be written (the message says why)"},
@@ -79,6 +86,7 @@ struct Arguments {
   std::string out;
   SceneConfig config;
   int threads = 0;
+  bool force = false;
 };
 
 int integerOf(const ParsedArgs& parsed, const std::string& name, int fallback, int min, int max) {
@@ -99,6 +107,18 @@ double numberOf(const ParsedArgs& parsed, const std::string& name, double fallba
   return parsed.number(name, min, max, expected).value_or(fallback);
 }
 
+// The board of --target FILE, refused at once when the renderer cannot draw it.
+pickcell::vision::TargetSpec targetOf(const ParsedArgs& parsed, const std::string& file,
+                                      const pickcell::sim::RenderOptions& render) {
+  const pickcell::vision::TargetSpec target = pickcell::vision::loadTargetFile(file);
+  try {
+    (void)pickcell::sim::boardRectangle(target, render);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(parsed.command, "--target " + file + ": " + e.what());
+  }
+  return target;
+}
+
 Arguments argumentsOf(const ParsedArgs& parsed) {
   constexpr double kAny = std::numeric_limits<double>::max();
   if (!parsed.positional.empty()) {
@@ -111,7 +131,9 @@ Arguments argumentsOf(const ParsedArgs& parsed) {
   c.calibration_samples = integerOf(parsed, "samples", c.calibration_samples, 1, 100000);
   c.validation_samples = integerOf(parsed, "validation", c.validation_samples, 0, 100000);
   c.seed = seedOf(parsed, c.seed);
-  c.outliers = integerOf(parsed, "outliers", c.outliers, 0, 100000);
+  // The default follows --samples: never more than a third of them are outliers.
+  c.outliers =
+      integerOf(parsed, "outliers", std::min(c.outliers, c.calibration_samples / 3), 0, 100000);
   if (c.outliers > c.calibration_samples) {
     throw UsageError(parsed.command, "--outliers is " + std::to_string(c.outliers) +
                                          ", expected at most --samples (" +
@@ -122,13 +144,12 @@ Arguments argumentsOf(const ParsedArgs& parsed) {
   c.render.noise_sigma = numberOf(parsed, "image-noise", c.render.noise_sigma, 0, kAny);
   c.render.blur_sigma_px = numberOf(parsed, "blur", c.render.blur_sigma_px, 0, kAny);
   c.render.light_on_dark = c.render.light_on_dark || parsed.flag("light-on-dark");
-  if (const auto target = parsed.value("target")) {
-    c.target = pickcell::vision::loadTargetFile(*target);
-  }
+  if (const auto target = parsed.value("target")) c.target = targetOf(parsed, *target, c.render);
   c.true_camera.distortion[0] = numberOf(parsed, "k1", c.true_camera.distortion[0], -1, 1);
   c.working_distance_mm = numberOf(parsed, "distance-mm", c.working_distance_mm, 1, kAny);
   c.mount = mountOf(parsed);
   args.threads = integerOf(parsed, "threads", 0, 0, 256);
+  args.force = parsed.flag("force");
   const auto width = parsed.integer("width", 16, 20000);
   const auto height = parsed.integer("height", 16, 20000);
   if (width || height) {
@@ -144,12 +165,14 @@ int writeCell(const Arguments& args) {
     const auto cell = pickcell::sim::generateCell(args.config);
     pickcell::sim::WriteOptions options;
     options.threads = args.threads;
+    options.replace = args.force;
     pickcell::sim::writeDataset(cell, args.out, options);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::printf("wrote %zu calibration and %zu validation samples (%zu outliers) to %s in %.1f s\n",
-                cell.calibration.size(), cell.validation.size(), cell.outlier_indices.size(),
-                args.out.c_str(), seconds);
+    const std::size_t outliers = cell.outlier_indices.size();
+    std::printf("wrote %zu calibration and %zu validation samples (%zu %s) to %s in %.1f s\n",
+                cell.calibration.size(), cell.validation.size(), outliers,
+                outliers == 1 ? "outlier" : "outliers", args.out.c_str(), seconds);
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "pickcell-synth: error: %s\n", e.what());
     return 2;
@@ -169,6 +192,7 @@ int main(int argc, char** argv) {
         pickcell::io::parseArgs(spec(), std::vector<std::string>(argv + 1, argv + argc));
     if (pickcell::io::answerHelpOrVersion(spec(), parsed, PICKCELL_VERSION, std::cout)) return 0;
     args = argumentsOf(parsed);
+    pickcell::sim::checkDatasetOutput(args.out, args.force);  // before the rendering, not after
   } catch (const UsageError& e) {
     std::cerr << pickcell::io::usageErrorText(e);
     return pickcell::io::kExitUsage;

@@ -10,6 +10,7 @@
 #include <utility>
 
 #include <yaml-cpp/yaml.h>
+#include <Eigen/Core>
 
 #include "calibration/dataset.hpp"
 #include "calibration/detection_cache.hpp"
@@ -108,6 +109,31 @@ int count(const MapReader& map, std::string_view key) {
   return v;
 }
 
+// Three per-axis 1-sigmas (uncertainty.camera_axes_mm / camera_axes_deg): a list of 3 numbers,
+// none negative.
+Eigen::Vector3d axisSigmas(const MapReader& map, std::string_view key) {
+  const std::vector<double> v = map.numbers(key, 3);
+  for (double x : v) {
+    if (x < 0) map.fail(key, "has a negative entry, expected 3 values >= 0 (1 sigma per axis)");
+  }
+  return {v[0], v[1], v[2]};
+}
+
+// The per-axis sigmas come together (files before them have neither): tx, ty, tz in mm, then
+// rx, ry, rz in deg, as LabelledCovariance::sigma.
+std::optional<Eigen::Matrix<double, 6, 1>> readAxisSigmas(const MapReader& u) {
+  const bool mm = u.has("camera_axes_mm");
+  const bool deg = u.has("camera_axes_deg");
+  if (!mm && !deg) return std::nullopt;
+  if (!mm || !deg) {
+    u.fail(mm ? "camera_axes_deg" : "camera_axes_mm",
+           "is missing; camera_axes_mm and camera_axes_deg come together (or delete both)");
+  }
+  Eigen::Matrix<double, 6, 1> sigma;
+  sigma << axisSigmas(u, "camera_axes_mm"), axisSigmas(u, "camera_axes_deg");
+  return sigma;
+}
+
 // format and mount, then the keys allowed for that mount.
 Mount readFormatAndMount(const MapReader& map) {
   const std::string format = map.text("format");
@@ -141,9 +167,10 @@ void readSummary(const MapReader& map, CalibrationRecord& r) {
   }
   if (map.has("uncertainty")) {
     const MapReader u = map.map("uncertainty");
-    u.allowOnly({"camera_mm", "camera_deg"});
+    u.allowOnly({"camera_mm", "camera_deg", "camera_axes_mm", "camera_axes_deg"});
     r.camera_sigma_mm = nonNegative(u, "camera_mm");
     r.camera_sigma_deg = nonNegative(u, "camera_deg");
+    r.camera_axis_sigma = readAxisSigmas(u);
   }
   if (map.has("solver")) {
     const MapReader s = map.map("solver");

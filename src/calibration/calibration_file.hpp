@@ -3,9 +3,12 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "calibration/covariance.hpp"
 #include "calibration/handeye.hpp"
@@ -60,12 +63,22 @@ struct CalibrationRecord {
   int outliers = 0;
   double robot_sigma_mm = 0;
   double robot_sigma_deg = 0;
-  double camera_sigma_mm = 0;  ///< 1-sigma uncertainty of robot_T_camera, 0 if unknown
+  /// Total 1-sigma uncertainty of robot_T_camera, 0 if unknown: sqrt of the trace of the
+  /// position (mm) and of the rotation (deg) block of its covariance (uncertainty.camera_mm/deg).
+  double camera_sigma_mm = 0;
   double camera_sigma_deg = 0;
   /// Per-axis 1-sigma and correlations of the two solved transforms, from the solve; printed in
-  /// the summary, not stored in the file (available = false after reading one).
+  /// the summary. Of these the file keeps camera_covariance.sigma only, read back into
+  /// camera_axis_sigma; after reading one, available = false.
   LabelledCovariance camera_covariance;
   LabelledCovariance target_covariance;
+  /// robot_T_camera's 1-sigma per axis as read from the file (uncertainty.camera_axes_mm and
+  /// camera_axes_deg), nullopt for a file without them. Same order, units and axes as
+  /// LabelledCovariance::sigma: tx, ty, tz in mm along the axes of the pose's reference frame
+  /// (base for base_T_camera, flange for flange_T_camera), then rx, ry, rz in deg, a small
+  /// rotation vector applied on the left, about that frame's axes. Writing takes
+  /// camera_covariance.sigma when available, else this.
+  std::optional<Eigen::Matrix<double, 6, 1>> camera_axis_sigma;
   double solve_seconds = 0;
   int iterations = 0;
   std::string dataset;  ///< the dataset directory it was computed from

@@ -20,6 +20,7 @@ namespace {
 namespace fs = std::filesystem;
 using io::yaml_read::MapReader;
 using io::yaml_read::numberText;
+using io::yaml_read::shownScalar;
 
 std::string trim(std::string_view s) {
   std::size_t b = 0;
@@ -100,26 +101,43 @@ bool isMillimetreConvention(geometry::PoseConvention c) {
          c == geometry::PoseConvention::kXyzMmQuatWxyz || c == geometry::PoseConvention::kMatrix;
 }
 
-// The convention with the same rotation numbers in the other length unit, as a dataset.yaml hint.
-// Roll-pitch-yaw and rotation vectors have no twin, so they name the nearest conventions instead.
-std::string metreTwin(geometry::PoseConvention c) {
-  using geometry::PoseConvention;
-  if (c == PoseConvention::kXyzMmQuatWxyz) return "'pose_format: xyz_m_quat_xyzw'";
-  if (c == PoseConvention::kMatrix) return "'pose_format: matrix_m'";
-  return "a metre convention (e.g. 'pose_format: xyz_m_rotvec_rad' or 'xyz_m_thetau')";
+// The convention with the same columns (so the same rotation numbers) in the other length unit:
+// xyz_mm_quat_wxyz / xyz_m_quat_xyzw and matrix / matrix_m. Roll-pitch-yaw (mm only), rotation
+// vectors and theta-u (metres only) have none: their unit hints say to convert instead.
+std::optional<geometry::PoseConvention> unitTwin(geometry::PoseConvention c) {
+  const auto names = geometry::columnNames(c);
+  const std::set<std::string> columns(names.begin(), names.end());
+  for (auto other : geometry::allPoseConventions()) {
+    const auto other_names = geometry::columnNames(other);
+    if (isMillimetreConvention(other) != isMillimetreConvention(c) &&
+        std::set<std::string>(other_names.begin(), other_names.end()) == columns) {
+      return other;
+    }
+  }
+  return std::nullopt;
 }
 
-std::string millimetreTwin(geometry::PoseConvention c) {
-  using geometry::PoseConvention;
-  if (c == PoseConvention::kXyzMQuatXyzw) return "'pose_format: xyz_mm_quat_wxyz'";
-  if (c == PoseConvention::kMatrixM) return "'pose_format: matrix'";
-  return "an mm convention (e.g. 'pose_format: xyz_mm_rpy_deg')";
+// What to do about translations in the other length unit: the twin to set in dataset.yaml, or,
+// without one, the factor to convert by (e.g. "divide them by 1000: no pose_format reads tux,
+// tuy, tuz with translations in mm").
+std::string unitFix(geometry::PoseConvention c) {
+  const bool mm = isMillimetreConvention(c);
+  if (const auto twin = unitTwin(c)) {
+    return "convert them to " + std::string(mm ? "mm" : "metres") + " or set 'pose_format: " +
+           std::string(geometry::conventionName(*twin)) + "' in dataset.yaml";
+  }
+  const auto names = geometry::columnNames(c);
+  std::string rotation;
+  for (std::size_t k = 3; k < names.size(); ++k) rotation += (k > 3 ? ", " : "") + names[k];
+  return std::string(mm ? "multiply them by 1000" : "divide them by 1000") +
+         ": no pose_format reads " + rotation + " with translations in " +
+         (mm ? "metres" : "mm");
 }
 
 // Which convention a header names (for the "set pose_format" hint). Columns are found by name in
 // any order, so conventions with the same set of names (matrix / matrix_m, xyz_mm_quat_wxyz /
 // xyz_m_quat_xyzw) cannot be told apart by the header: the first in allPoseConventions(), the mm
-// one, is taken, and the hint names the metre twin beside it (see metreTwin).
+// one, is taken, and the hint names the metre twin beside it (see unitTwin).
 std::optional<geometry::PoseConvention> conventionOfHeader(const std::vector<std::string>& header) {
   std::set<std::string> have(header.begin(), header.end());
   have.erase("image");
@@ -202,9 +220,10 @@ std::string headerMismatch(const std::vector<std::string>& fields, const PosesFo
     const std::string name(geometry::conventionName(*other));
     reason += "; these are the columns of pose_format " + name + ": set 'pose_format: " + name +
               "' in dataset.yaml";
-    // Only a named twin (quoted), not the generic advice for roll-pitch-yaw and rotation vectors.
-    if (const std::string twin = metreTwin(*other); twin.front() == '\'') {
-      reason += " (or " + twin + " if the translations are in metres)";
+    if (const auto twin = unitTwin(*other)) {
+      reason += " (or 'pose_format: " + std::string(geometry::conventionName(*twin)) +
+                "' if the translations are in " +
+                (isMillimetreConvention(*twin) ? "mm" : "metres") + ")";
     }
   }
   return reason;
@@ -241,7 +260,7 @@ std::pair<double, std::string> valueLimit(geometry::PoseConvention c, const std:
                         column == "ty" || column == "tz" || column == "m03" || column == "m13" ||
                         column == "m23";
   if (position && !isMillimetreConvention(c)) {
-    return {1e3, "1000 m (1 km; values in mm need an mm pose_format in dataset.yaml)"};
+    return {1e3, "1000 m (1 km; for values in mm, " + unitFix(c) + ")"};
   }
   if (position) return {1e6, "1000000 mm (1 km)"};
   if (c == PoseConvention::kXyzMmRpyDeg) return {720, "720 deg (two turns)"};
@@ -337,15 +356,13 @@ void checkUnits(const std::vector<DatasetEntry>& entries, const PosesFormat& f) 
     throw InputError(f.file, 0, "",
                      "every flange position is within 10 mm of the robot base, so the "
                      "translations look like metres given as millimetres, but pose_format " +
-                         format_name + " expects mm; convert them to mm or set " +
-                         metreTwin(f.convention) + " in dataset.yaml");
+                         format_name + " expects mm; " + unitFix(f.convention));
   }
   if (!isMillimetreConvention(f.convention) && all_huge) {
     throw InputError(f.file, 0, "",
                      "every flange position is more than 10 m from the robot base, so the "
                      "translations look like millimetres given as metres, but pose_format " +
-                         format_name + " expects metres; convert them to metres or set " +
-                         millimetreTwin(f.convention) + " in dataset.yaml");
+                         format_name + " expects metres; " + unitFix(f.convention));
   }
 }
 
@@ -405,7 +422,9 @@ void readSettings(const fs::path& dataset_file, Dataset& dataset) {
   map.allowOnly({"mount", "pose_format", "robot_sigma_mm", "robot_sigma_deg"});
   if (auto m = map.optionalText("mount")) {
     const auto mount = parseMount(*m);
-    if (!mount) map.fail("mount", "is '" + *m + "', expected eye_to_hand or eye_in_hand");
+    if (!mount) {
+      map.fail("mount", "is " + shownScalar(*m) + ", expected eye_to_hand or eye_in_hand");
+    }
     dataset.mount = *mount;
   }
   if (auto f = map.optionalText("pose_format")) {
@@ -415,7 +434,7 @@ void readSettings(const fs::path& dataset_file, Dataset& dataset) {
       for (auto c : geometry::allPoseConventions()) {
         list += (list.empty() ? "" : ", ") + std::string(geometry::conventionName(c));
       }
-      map.fail("pose_format", "is '" + *f + "', expected one of " + list);
+      map.fail("pose_format", "is " + shownScalar(*f) + ", expected one of " + list);
     }
     dataset.pose_format = *format;
   }
@@ -441,6 +460,25 @@ void checkIntrinsicsMode(const Dataset& dataset, IntrinsicsMode mode) {
                    "is false (nominal values), but --intrinsics fixed would use them as they "
                    "are; use --intrinsics refine (the default for calibrated: false) or "
                    "estimate, or set calibrated: true if these are a calibration's values");
+}
+
+std::string solverFailureHint(const Dataset& dataset, Status status) {
+  const bool set = !dataset.settings_file.empty();
+  const std::string source =
+      set ? "see " + dataset.settings_file
+          : "the default: " + dataset.directory.string() + " has no dataset.yaml";
+  if (status == Status::kDegenerateMotion) {
+    return "the flange poses are those of " + dataset.poses_file + ", read as pose_format " +
+           std::string(geometry::conventionName(dataset.pose_format)) + " (" + source +
+           "); if the robot did turn between the images, check that file's rotation columns "
+           "and the pose_format";
+  }
+  if (status == Status::kNoConvergence) {
+    return "check dataset.yaml's mount (eye_to_hand / eye_in_hand), the usual cause: the "
+           "dataset was solved as " +
+           std::string(mountName(dataset.mount)) + " (" + source + ")";
+  }
+  return "";
 }
 
 std::string_view mountName(Mount mount) {
@@ -502,15 +540,21 @@ std::vector<DatasetEntry> parsePosesCsv(std::string_view text, const std::string
 Dataset loadDataset(const fs::path& directory) {
   std::error_code ec;
   if (!fs::is_directory(directory, ec)) {
+    const char* what = !fs::exists(directory, ec)           ? "does not exist"
+                       : fs::is_regular_file(directory, ec) ? "is a file"
+                                                            : "is not a directory";
     throw InputError(directory.string(), 0, "",
-                     "is not a directory (expected a dataset directory with target.yaml and "
-                     "poses.csv)");
+                     std::string(what) +
+                         ", expected a dataset directory with target.yaml and poses.csv");
   }
   Dataset dataset;
   dataset.directory = directory;
 
   const fs::path dataset_file = directory / "dataset.yaml";
-  if (fs::exists(dataset_file, ec)) readSettings(dataset_file, dataset);
+  if (fs::exists(dataset_file, ec)) {
+    readSettings(dataset_file, dataset);
+    dataset.settings_file = dataset_file.string();
+  }
 
   dataset.target = vision::loadTargetFile((directory / "target.yaml").string());
 

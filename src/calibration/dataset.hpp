@@ -38,7 +38,8 @@ struct Dataset {
   /// Robot noise from dataset.yaml; absent means "use the solver's default / estimate".
   std::optional<double> robot_sigma_mm;
   std::optional<double> robot_sigma_deg;
-  std::string poses_file;  ///< path of poses.csv, for messages
+  std::string poses_file;     ///< path of poses.csv, for messages
+  std::string settings_file;  ///< path of dataset.yaml when there is one, for messages
 };
 
 /// Reads a dataset directory. Throws pickcell::InputError naming the file, line and key.
@@ -55,6 +56,11 @@ std::vector<DatasetEntry> parsePosesCsv(std::string_view text, const std::string
 /// several mm with a good-looking fit. Throws pickcell::InputError naming camera.yaml, the line
 /// and the key `calibrated`. Without camera.yaml nothing is checked (see solverOptions).
 void checkIntrinsicsMode(const Dataset& dataset, IntrinsicsMode mode);
+
+/// What in the dataset's files to check after calibrate() failed with `status`, naming them:
+/// degenerate motion, the poses in poses.csv and their pose_format; no convergence, the mount
+/// (a wrong one is the usual cause). Empty for the other statuses.
+std::string solverFailureHint(const Dataset& dataset, Status status);
 
 /// File and command-line names: eye_to_hand / eye_in_hand; fixed / refine / estimate.
 std::string_view mountName(Mount mount);

@@ -104,6 +104,29 @@ io::Document imageValue(const CachedImage& c) {
           {"object_indices", std::move(indices)}};
 }
 
+// Why a file made under another key is set aside, for the note; empty when the key is the same.
+// A file without target_hash is from before pickcell recorded it: made for another target, as
+// far as anyone can tell.
+std::string keyChange(const Json& doc, const DetectionKey& key, const fs::path& path) {
+  const auto text = [&doc](const char* name) {
+    const auto it = doc.find(name);
+    return it != doc.end() && it->is_string() ? it->get<std::string>() : std::string();
+  };
+  const std::string stored_target = text("target_hash");
+  if (stored_target.empty()) {
+    return path.string() + " does not say which target.yaml it was made for (an older pickcell "
+                           "wrote it): detecting afresh";
+  }
+  std::string what;
+  if (stored_target != key.target_hash) {
+    what = "target.yaml";
+  } else if (text("detector") != key.detector) {
+    what = "the detector (its settings or the pickcell build)";
+  }
+  return what.empty() ? what
+                      : what + " changed since " + path.string() + " was written: detecting afresh";
+}
+
 }  // namespace
 
 std::uint64_t fnv1a64(std::string_view bytes) {
@@ -154,20 +177,14 @@ DetectionCache readDetectionCache(const fs::path& path, const DetectionKey& key,
     if (doc.at("format").get<std::string>() != kFormat) {
       throw std::runtime_error("format is not " + std::string(kFormat));
     }
-    std::vector<CachedImage> images;
-    for (const Json& j : doc.at("images")) images.push_back(parseImage(j, point_count));
-    const DetectionKey stored{doc.at("target_hash").get<std::string>(),
-                              doc.at("detector").get<std::string>()};
-    if (!(stored == key)) {
-      if (note != nullptr) {
-        *note = path.string() + " was made for " +
-                (stored.target_hash != key.target_hash ? std::string("another target.yaml")
-                                                       : std::string("another detector build "
-                                                                     "or settings")) +
-                ": detecting every image afresh";
-      }
+    // The key first: entries made for another target may name points this one does not have,
+    // which is no damage.
+    if (std::string changed = keyChange(doc, key, path); !changed.empty()) {
+      if (note != nullptr) *note = std::move(changed);
       return cache;
     }
+    std::vector<CachedImage> images;
+    for (const Json& j : doc.at("images")) images.push_back(parseImage(j, point_count));
     cache.images = std::move(images);
   } catch (const std::exception& e) {
     if (warning != nullptr) {

@@ -10,8 +10,10 @@
 //
 // Format (JSON, written atomically): {format: "pickcell-detections-1", target_hash, detector,
 // images: [{image, path, bytes, fnv1a64, width, height, found, failure, search_level,
-// image_points: [[u, v], ...], object_indices}]}, hashes as 16 hex digits. A file that does not
-// parse, has another format or holds an impossible entry is ignored as a whole, with a warning.
+// image_points: [[u, v], ...], object_indices}]}, hashes as 16 hex digits. A file made for
+// another target or detector (or without target_hash: older files) is set aside with a note,
+// before its entries are checked against the target. A file that does not parse, has another
+// format or holds an impossible entry is ignored as a whole, with a warning.
 #pragma once
 
 #include <cstdint>
@@ -65,7 +67,8 @@ struct DetectionCache {
 std::filesystem::path detectionCachePath(const std::filesystem::path& calibration_file);
 
 /// Reads the file at `path` for `key`. Missing: an empty cache, no warning. Made under another key
-/// (target or detector changed): an empty cache and `note` says so. Corrupt: an empty cache and
+/// (target or detector changed, or no target recorded): an empty cache and `note` says so
+/// ("target.yaml changed since FILE was written: detecting afresh"). Corrupt: an empty cache and
 /// `warning` says why. `point_count` is the target's, for checking the indices.
 DetectionCache readDetectionCache(const std::filesystem::path& path, const DetectionKey& key,
                                   int point_count, std::string* note, std::string* warning);

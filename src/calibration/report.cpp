@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -47,6 +48,26 @@ Document verifiedSampleValue(const VerifiedSample& s) {
   v["recorded"] = xyzRpyValue(s.recorded);
   v["predicted"] = xyzRpyValue(s.predicted);
   return v;
+}
+
+Document listValue(const Eigen::Vector3d& v) {
+  return Document::array({v.x(), v.y(), v.z()});
+}
+
+// sqrt(trace) totals, then, when known, the 1 sigma per axis (LabelledCovariance::sigma: along
+// the axes of the camera pose's reference frame, mm and deg), so that what a solve showed is
+// still known after the file is read back (the largest per-axis sigma cannot be had from the
+// totals). From the solve's covariance, else as read from a file.
+Document uncertaintyValue(const CalibrationRecord& r) {
+  Document u = {{"camera_mm", r.camera_sigma_mm}, {"camera_deg", r.camera_sigma_deg}};
+  const std::optional<Eigen::Matrix<double, 6, 1>> axes =
+      r.camera_covariance.available ? std::optional(r.camera_covariance.sigma)
+                                    : r.camera_axis_sigma;
+  if (axes) {
+    u["camera_axes_mm"] = listValue(axes->head<3>());
+    u["camera_axes_deg"] = listValue(axes->tail<3>());
+  }
+  return u;
 }
 
 std::string fixed(double v, int decimals) {
@@ -194,7 +215,7 @@ Document calibrationDocument(const CalibrationRecord& r) {
   doc["counts"] = {
       {"total", r.total}, {"detected", r.detected}, {"used", r.used}, {"outliers", r.outliers}};
   doc["robot_sigma"] = {{"mm", r.robot_sigma_mm}, {"deg", r.robot_sigma_deg}};
-  doc["uncertainty"] = {{"camera_mm", r.camera_sigma_mm}, {"camera_deg", r.camera_sigma_deg}};
+  doc["uncertainty"] = uncertaintyValue(r);
   doc["solver"] = {{"seconds", r.solve_seconds}, {"iterations", r.iterations}};
   doc["dataset"] = r.dataset;
   Document samples = Document::array();

@@ -71,6 +71,7 @@ OverlayFile drawOne(const figures::ReportData& data, const figures::WorstSample&
   vision::OverlayText text;
   text.result = w.image;
   text.facts = w.why;
+  text.success = !w.outlier;  // the band: green for an inlier, red (the outliers' colour) else
   try {
     view.image = vision::loadGrayImage(w.path);
     cv::Mat overlay = vision::drawOverlay(view, text);

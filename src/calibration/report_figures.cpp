@@ -167,6 +167,7 @@ std::vector<WorstSample> worstSamples(const Dataset& dataset, const DatasetSolve
     const DatasetEntry& entry = dataset.entries[static_cast<std::size_t>(solve.index[i])];
     WorstSample w;
     w.sample = static_cast<int>(i);
+    w.outlier = s.outlier;
     w.image = entry.image_text;
     w.path = entry.image;
     w.why = s.outlier ? "outlier: pose error " + num(s.pose_error_sigma, 1) + " sigma, " +

@@ -94,6 +94,7 @@ struct WorstSample {
   std::string image;  ///< as in poses.csv
   std::filesystem::path path;  ///< as opened
   std::string why;  ///< e.g. "outlier, 9.1 sigma" or "highest RMS, 0.21 px"
+  bool outlier = false;  ///< an outlier (its overlay's band red), else an inlier (green)
   std::vector<Eigen::Vector2d> detected;
   geometry::Transform camera_T_target = geometry::Transform::Identity();
 };

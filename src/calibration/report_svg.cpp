@@ -62,6 +62,14 @@ class Svg {
   std::string out_;
 };
 
+// The residual caption's note on thinning: "; one point in 3 drawn (4001 of 12001)".
+std::string thinnedText(std::size_t points, std::size_t stride) {
+  if (stride <= 1) return "";
+  const std::size_t drawn = (points + stride - 1) / stride;
+  return "; one point in " + std::to_string(stride) + " drawn (" + std::to_string(drawn) +
+         " of " + std::to_string(points) + ")";
+}
+
 const char* sampleClass(const SampleRecord& s) {
   switch (s.status) {
     case SampleStatus::kOutlier:
@@ -184,7 +192,8 @@ std::string residuals(const ReportData& data) {
   const double f = kWidth / w;
   Svg svg(kWidth, h * f + 40, "residual vectors over the image", "fig-residuals");
   svg.rect(0, 0, kWidth, h * f, "image-area");
-  const std::size_t stride = data.residuals.size() / kMaxArrows + 1;
+  const std::size_t stride = std::max<std::size_t>(1, (data.residuals.size() + kMaxArrows - 1) /
+                                                         kMaxArrows);
   for (std::size_t i = 0; i < data.residuals.size(); i += stride) {
     const figures::Residual& r = data.residuals[i];
     const Eigen::Vector2d tip = r.detected + r.error * data.residual_scale;
@@ -200,7 +209,7 @@ std::string residuals(const ReportData& data) {
   svg.text(20 + bar, y + 5,
            "= " + num(bar_px, bar_px < 0.1 ? 3 : 2) + " px of residual (arrows drawn " +
                num(data.residual_scale, data.residual_scale < 1 ? 2 : 0) + " x their length)" +
-               (stride > 1 ? "; every " + std::to_string(stride) + "th point drawn" : ""));
+               thinnedText(data.residuals.size(), stride));
   return svg.str();
 }
 

@@ -26,8 +26,8 @@ std::string fixed(double value, int decimals) {
 }
 
 bool isCommissioning(std::uint16_t command) {
-  return command >= static_cast<std::uint16_t>(Command::kCaptureSample) &&
-         command <= static_cast<std::uint16_t>(Command::kClearSamples);
+  const std::optional<Command> known = knownCommand(command);
+  return known && *known != Command::kLocateAndPick;
 }
 
 }  // namespace
@@ -57,6 +57,8 @@ Commissioning::Commissioning(std::optional<CommissioningConfig> config, StateSto
   const std::lock_guard lock(mutex_);
   registers_.source = pick_.hasCalibration() ? source : CalibrationSource::kNone;
   registers_.sample_count = capture_ ? static_cast<std::uint16_t>(capture_->size()) : 0;
+  registers_.check_error_mm = kNoCheckValue;
+  registers_.check_error_deg = kNoCheckValue;
   suggestNextLocked(std::nullopt);
   publishLocked();
 }
@@ -115,8 +117,9 @@ Commissioning::Step Commissioning::runCommand(Command command, const PlcRequest&
       if (solving_now) return Stop{ResultCode::kBusy, "a solve is already running"};
       return solve();
     case Command::kAccept:
+    case Command::kAcceptOverride:
       if (solving_now) return Stop{ResultCode::kBusy, "a solve is running"};
-      return accept(request);
+      return accept(command == Command::kAcceptOverride);
     case Command::kRollback:
       if (solving_now) return Stop{ResultCode::kBusy, "a solve is running"};
       return rollback();
@@ -221,7 +224,9 @@ Commissioning::Step Commissioning::solve() {
   job.report_directory = reportDirectories(store_.directory()).pending;
   {
     const std::lock_guard lock(mutex_);
+    solved_.reset();
     registers_.solve_state = SolveState::kRunning;
+    clearSolveResultLocked();
     publishLocked();
   }
   notice("solve started on " + std::to_string(count) + " samples (" +
@@ -270,6 +275,18 @@ void Commissioning::onSolveDone() {
   } else {
     warning(line + "; " + std::string(calibration::verdictAdvice(j.verdict)));
   }
+}
+
+// While a solve runs the calib_* block shows none, so the previous solve's values cannot be
+// read as the new one's.
+void Commissioning::clearSolveResultLocked() {
+  registers_.verdict = 0xFFFF;
+  registers_.outliers = 0;
+  registers_.samples_used = 0;
+  registers_.rms_px = 0;
+  registers_.sigma_mm = 0;
+  registers_.sigma_deg = 0;
+  registers_.predicted_error_mm = 0;
 }
 
 // A capture at the suggested pose failed: suggest another one from now on.

@@ -1,4 +1,4 @@
-// Commissioning from the PLC: the commands 2..8 of the command table (register_map.hpp), served
+// Commissioning from the PLC: the commands 2..9 of the command table (register_map.hpp), served
 // beside locate_and_pick, so an integrator calibrates and checks a cell from the robot program.
 //
 //   capture_sample  grab with the board on the flange, detect it whole, append (image, robot_*)
@@ -6,8 +6,10 @@
 //   clear_samples   archive the capture set, start an empty one
 //   solve           calibrate the capture set in a background worker (solve_worker.hpp); the
 //                   answer comes at once, the verdict when solve_state reads done
-//   accept          the last solved calibration becomes the active one (state_store.hpp)
-//   rollback        the one before it becomes active again
+//   accept          the last solved calibration becomes the active one (state_store.hpp), if
+//                   its verdict is ok; accept_override takes it whatever the verdict
+//   rollback        the one active before the last accept becomes active again (also the
+//                   configuration's own calibration)
 //   check_pose      the research report's Table-1 check on one pose: flange predicted from the
 //                   image and the active calibration, compared with robot_*
 //   teach_grasp     the job's work_T_flange from the image of the work piece and robot_*
@@ -94,9 +96,10 @@ class Commissioning : public RequestHandler {
   Step capture(const PlcRequest& request, CycleOutcome& out);
   Step clear();
   Step solve();
-  Step accept(const PlcRequest& request);
+  Step accept(bool override_verdict);
   Step rollback();
   Step check(const PlcRequest& request, CycleOutcome& out);
+  Step measureCheck(const PlcRequest& request, CycleOutcome& out);
   Step teach(const PlcRequest& request, CycleOutcome& out);
   Step requireConfig() const;
   /// Looking for the flange board with `camera` (named `camera_what` in messages).
@@ -104,6 +107,7 @@ class Commissioning : public RequestHandler {
                        const std::string& camera_what, double max_rms_px) const;
   Step activate(const calibration::CalibrationRecord& record, const std::string& file);
   void onSolveDone();
+  void clearSolveResultLocked();
   void skipSuggestionAt(const geometry::Transform& base_T_flange);
   bool nearPlanPose(std::size_t index, const geometry::Transform& base_T_flange) const;
   void suggestNextLocked(const std::optional<calibration::LabelledCovariance>& covariance);

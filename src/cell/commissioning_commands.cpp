@@ -64,28 +64,38 @@ Commissioning::Step Commissioning::activate(const calibration::CalibrationRecord
   return std::nullopt;
 }
 
-Commissioning::Step Commissioning::accept(const PlcRequest& request) {
+// accept (4) takes only an ok verdict; accept_override (9) any verdict. Neither reads `job`: a
+// job left in the register from a pick must not decide what goes into service.
+Commissioning::Step Commissioning::accept(bool override_verdict) {
   std::optional<calibration::CalibrationRecord> record;
   calibration::Verdict verdict = calibration::Verdict::kFailed;
+  CalibrationSource source = CalibrationSource::kNone;
   {
     const std::lock_guard lock(mutex_);
     record = solved_;
     verdict = solved_verdict_;
+    source = registers_.source;
   }
   if (!record) {
     return Stop{ResultCode::kNothingToAccept,
-                "no solved calibration to accept (solve first; each result is accepted once)"};
+                "no solved calibration to accept (solve first; each result is accepted once, "
+                "and a solve that found no solution has none)"};
   }
-  const bool override_verdict = request.job == 1;
   if (verdict != calibration::Verdict::kOk && !override_verdict) {
     return Stop{ResultCode::kVerdictNotOk,
                 "the verdict is " + std::string(calibration::verdictName(verdict)) +
-                    "; write job = 1 with accept to activate it anyway"};
+                    "; send accept_override (9) to activate it anyway"};
   }
   const std::optional<CellCalibration> before = pick_.config().calibration;
+  // The configuration's calibration in service is kept, so that rollback can return to it.
+  std::optional<std::filesystem::path> configured;
+  if (source == CalibrationSource::kConfiguration && before) configured = before->file;
   if (Step stop = activate(*record, store_.activeFile().string())) return stop;
   try {
-    store_.accept(*record);
+    if (const std::string problem = store_.accept(*record, configured); !problem.empty()) {
+      warning("accept: the configuration's calibration was not kept, rollback cannot return "
+              "to it: " + problem);
+    }
   } catch (const InputError& e) {
     pick_.setCalibration(before);  // the files say the old one is active: so does the cycle
     warning(std::string("accept: ") + e.what());
@@ -98,7 +108,8 @@ Commissioning::Step Commissioning::accept(const PlcRequest& request) {
   solved_.reset();
   registers_.source = CalibrationSource::kStateDirectory;
   publishLocked();
-  notice("accepted calibration" + std::string(override_verdict ? " (verdict overridden: " : " (") +
+  const bool overridden = override_verdict && verdict != calibration::Verdict::kOk;
+  notice("accepted calibration" + std::string(overridden ? " (verdict overridden: " : " (") +
          std::string(calibration::verdictName(verdict)) + "), now active: " +
          store_.activeFile().string() + "; base_T_camera " + poseText(record->robot_T_camera));
   return std::nullopt;
@@ -106,14 +117,19 @@ Commissioning::Step Commissioning::accept(const PlcRequest& request) {
 
 Commissioning::Step Commissioning::rollback() {
   if (!store_.hasPrevious()) {
-    return Stop{ResultCode::kNothingToAccept, "no previous calibration to roll back to"};
+    return Stop{ResultCode::kNothingToAccept,
+                "no calibration was active before the last accept: nothing to roll back to"};
   }
   calibration::CalibrationRecord record;
   const std::optional<CellCalibration> before = pick_.config().calibration;
+  // A kept copy of the configuration's calibration: in service under the configuration's name.
+  const std::optional<std::filesystem::path> configured =
+      StateStore::keptConfiguration(store_.previousFile());
   try {
     record = calibration::readCalibrationFile(store_.previousFile());
     // Checked before the files swap; once swapped it is the active file.
-    if (Step stop = activate(record, store_.activeFile().string())) return stop;
+    const std::string file = configured ? configured->string() : store_.activeFile().string();
+    if (Step stop = activate(record, file)) return stop;
     store_.rollback();
   } catch (const InputError& e) {
     pick_.setCalibration(before);
@@ -124,14 +140,30 @@ Commissioning::Step Commissioning::rollback() {
     warning("rollback: the calibration reports were not swapped: " + problem);
   }
   const std::lock_guard lock(mutex_);
-  registers_.source = CalibrationSource::kStateDirectory;
+  registers_.source =
+      configured ? CalibrationSource::kConfiguration : CalibrationSource::kStateDirectory;
   publishLocked();
-  notice("rolled back: the previous calibration is active again; base_T_camera " +
-         poseText(record.robot_T_camera));
+  notice("rolled back: the previous calibration is active again" +
+         (configured ? " (the configuration's " + configured->string() + ")" : std::string()) +
+         "; base_T_camera " + poseText(record.robot_T_camera));
   return std::nullopt;
 }
 
+// A check_pose that fails leaves no check to read: the registers must not show the last good one
+// as if it were this answer.
 Commissioning::Step Commissioning::check(const PlcRequest& request, CycleOutcome& out) {
+  Step stop = measureCheck(request, out);
+  if (stop) {
+    const std::lock_guard lock(mutex_);
+    registers_.check_error_mm = kNoCheckValue;
+    registers_.check_error_deg = kNoCheckValue;
+    registers_.drift_warning = false;
+    publishLocked();
+  }
+  return stop;
+}
+
+Commissioning::Step Commissioning::measureCheck(const PlcRequest& request, CycleOutcome& out) {
   if (Step stop = requireConfig()) return stop;
   const auto& calibration = pick_.config().calibration;
   if (!calibration) return Stop{ResultCode::kCalibrationMissing, "no calibration active"};

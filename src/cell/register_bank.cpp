@@ -31,8 +31,9 @@ RegisterBank::RegisterBank(const RegisterMapOptions& options) : options_(options
   words_[reg::kWordOrder] = static_cast<std::uint16_t>(options_.word_order);
   words_[reg::kPoseConvention] = poseConventionCode(options_.pose_convention);
   words_[reg::kHeartbeatPeriodMs] = options_.heartbeat_period_ms;
-  // request_id starts at 0, so response_id starts different from it: no result yet.
-  words_[reg::kResponseId] = differentFrom(0);
+  // request_id and response_id start at 0, which is never a request's id: no result yet, and
+  // a PLC still waiting for an id from before a restart never sees it answered.
+  words_[reg::kResponseId] = kNoRequest;
   words_[reg::kResultCode] = static_cast<std::uint16_t>(ResultCode::kPending);
   words_[reg::kCalibVerdict] = 0xFFFF;
   words_[reg::kNextPoseIndex] = 0xFFFF;
@@ -76,7 +77,12 @@ ModbusException RegisterBank::plcWrite(std::uint16_t address,
     const std::uint16_t old_id = words_[reg::kRequestId];
     std::copy(values.begin(), values.end(), words_.begin() + address);
     const std::uint16_t new_id = words_[reg::kRequestId];
-    if (new_id != old_id) {
+    // 0 is "no request": a PLC resetting its trigger starts nothing and withdraws nothing.
+    if (new_id != old_id && new_id != kNoRequest) {
+      // The request is what the block holds now: a later write by another client (same id)
+      // cannot change the command, job or pose of a request already started.
+      std::copy(words_.begin() + reg::kRequestBase, words_.begin() + reg::kRequestEnd,
+                latched_.begin());
       ++generation_;
       invalidateLocked(new_id);
       new_request = true;
@@ -97,9 +103,8 @@ void RegisterBank::tickHeartbeat() {
   words_[reg::kHeartbeat] = static_cast<std::uint16_t>(words_[reg::kHeartbeat] + 1);
 }
 
-double RegisterBank::readRealLocked(std::uint16_t address, double step) const {
-  return decodeReal({words_[address], words_[address + 1]}, options_.encoding, options_.word_order,
-                    step);
+std::uint16_t RegisterBank::latchedWord(std::uint16_t address) const {
+  return latched_[static_cast<std::size_t>(address - reg::kRequestBase)];
 }
 
 PlcRequest RegisterBank::readRequest() const {
@@ -107,11 +112,14 @@ PlcRequest RegisterBank::readRequest() const {
   {
     const std::lock_guard lock(mutex_);
     request.generation = generation_;
-    request.request_id = words_[reg::kRequestId];
-    request.command = words_[reg::kCommand];
-    request.job = words_[reg::kJob];
+    request.request_id = latchedWord(reg::kRequestId);
+    request.command = latchedWord(reg::kCommand);
+    request.job = latchedWord(reg::kJob);
     for (int i = 0; i < reg::kPoseValues; ++i) {
-      request.robot_values[i] = readRealLocked(reg::kRobotPose + 2 * i, pose_steps_[i]);
+      const auto at = static_cast<std::uint16_t>(reg::kRobotPose + 2 * i);
+      request.robot_values[i] =
+          decodeReal({latchedWord(at), latchedWord(static_cast<std::uint16_t>(at + 1))},
+                     options_.encoding, options_.word_order, pose_steps_[i]);
     }
   }
   try {
@@ -196,7 +204,9 @@ PublishOutcome RegisterBank::publishResult(const CycleResult& result, CellState 
   if (!encodable) setpoint = {};
 
   const std::lock_guard lock(mutex_);
-  if (result.response_id != words_[reg::kRequestId] ||
+  // Against the latest request started, not the register: a trigger reset to 0 meanwhile
+  // (kNoRequest) leaves the running request's answer due.
+  if (result.response_id != latchedWord(reg::kRequestId) || result.response_id == kNoRequest ||
       (result.generation != 0 && result.generation != generation_)) {
     return PublishOutcome::kStale;
   }
@@ -208,6 +218,7 @@ PublishOutcome RegisterBank::publishResult(const CycleResult& result, CellState 
       static_cast<std::uint16_t>(std::min<std::uint32_t>(result.cycle_time_ms, 0xFFFF));
   putRealLocked(reg::kReprojectionRms, encodable ? rms.words : Words{});
   words_[reg::kResponseId] = result.response_id;
+  words_[reg::kActiveRequestId] = result.response_id;  // also for answers without a cycle
   result_unread_ = true;
   words_[reg::kState] = static_cast<std::uint16_t>(next_state);
   if (next_state != CellState::kFault && next_state != CellState::kBooting) {

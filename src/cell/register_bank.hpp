@@ -6,8 +6,10 @@
 // hundred words; the cycle does its image processing without the lock.
 //
 // Handshake guarantees enforced here, not left to the daemon:
-//  - A PLC write that changes request_id invalidates the result in the same transaction
-//    (result_code = pending, values 0, response_id made different from request_id).
+//  - A PLC write that changes request_id to a value other than 0 starts a request: it latches the
+//    request block (command, job, robot pose, id) as it is after that write and invalidates the
+//    result in the same transaction (result_code = pending, values 0, response_id made different
+//    from request_id). 0 is never a request (kNoRequest): writing it starts and cancels nothing.
 //  - response_id == request_id only while the result registers hold the complete result that was
 //    published for the current request; a result for an older request is refused (kStale).
 //  - A PLC write touching any read-only or unmapped register is refused whole.
@@ -35,6 +37,9 @@ enum class ModbusException : std::uint8_t {
   kIllegalDataAddress = 2,
   kIllegalDataValue = 3,
 };
+
+/// request_id 0: no request. A PLC counter wraps 65535 -> 1; a trigger reset to 0 is ignored.
+inline constexpr std::uint16_t kNoRequest = 0;
 
 /// Modbus limits on one request's register count (FC03 / FC16).
 inline constexpr std::uint16_t kMaxReadRegisters = 125;
@@ -71,7 +76,8 @@ class RegisterBank {
   /// Increments heartbeat (wrapping); call it every heartbeat_period_ms while healthy.
   void tickHeartbeat();
 
-  /// The current request block; cheap, for polling.
+  /// The latest request started (the request block as latched when its request_id was written;
+  /// all zero before the first); cheap, for polling.
   PlcRequest readRequest() const;
   /// Changes of request_id so far (PlcRequest::generation of the latest request).
   std::uint64_t requestGeneration() const;
@@ -106,7 +112,7 @@ class RegisterBank {
 
   void invalidateLocked(std::uint16_t new_request_id);
   void putRealLocked(std::uint16_t address, Words words);
-  double readRealLocked(std::uint16_t address, double step) const;
+  std::uint16_t latchedWord(std::uint16_t address) const;  // address in the request block
   Words informationWords(double value, double step) const;
 
   RegisterMapOptions options_;
@@ -116,6 +122,7 @@ class RegisterBank {
   mutable std::mutex mutex_;
   mutable std::condition_variable request_changed_;
   std::array<std::uint16_t, reg::kAddressSpan> words_{};
+  std::array<std::uint16_t, reg::kRequestEnd - reg::kRequestBase> latched_{};
   std::uint64_t generation_ = 0;
   mutable bool result_unread_ = false;  // see resultUnread(); a read is logically const
   std::uint64_t wake_count_ = 0;

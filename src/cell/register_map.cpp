@@ -171,11 +171,12 @@ std::string_view resultCodeDescription(ResultCode code) {
     case ResultCode::kInternalError:
       return "Unexpected failure inside pickcelld; see the daemon log.";
     case ResultCode::kNothingToAccept:
-      return "accept: no solve has finished since the last accept; rollback: there is no "
-             "previous calibration. Nothing was changed.";
+      return "accept, accept_override: there is no solution to take (no solve has finished "
+             "since the last accept, or the last solve found no solution); rollback: no "
+             "calibration was active before the last accept. Nothing was changed.";
     case ResultCode::kVerdictNotOk:
       return "accept refused: calib_verdict is not ok. Record more poses and solve again, or "
-             "write job = 1 with accept to activate it anyway.";
+             "send accept_override (9) to activate it anyway.";
     case ResultCode::kDuplicatePose:
       return "capture_sample: the robot pose equals one already in the capture set; move the "
              "robot first. Nothing was recorded.";
@@ -282,15 +283,17 @@ std::vector<RegisterInfo> statusAndResultWords(const RegisterMapOptions& options
   return {
       u16("map_version", reg::kMapVersion, A::kRead, "",
           "Register map version (" + std::to_string(kRegisterMapVersion) +
-              "); check it at PLC start."),
+              "); check it at PLC start. 3 added accept_override (9; accept ignores job)."),
       u16("heartbeat", reg::kHeartbeat, A::kRead, "",
           "Increments by 1 every heartbeat_period_ms while pickcelld is healthy; wraps "
           "65535 -> 0. Stalled = daemon dead or hung."),
       u16("state", reg::kState, A::kRead, "", "0 booting, 1 ready, 2 busy, 3 fault (fixed)."),
       u16("fault_code", reg::kFaultCode, A::kRead, "",
-          "Why the cell is in fault or booting, as a result code; 0 otherwise."),
+          "Why the cell is in fault (state 3), as a result code; 0 in every other state, "
+          "also while booting."),
       u16("active_request_id", reg::kActiveRequestId, A::kRead, "",
-          "request_id the cell accepted last (it is working on it while state is busy)."),
+          "request_id the cell took up last: it is working on it while state is busy, and "
+          "has answered it otherwise."),
       u16("value_encoding", reg::kValueEncoding, A::kRead, "",
           "Encoding of 32-bit values: 0 float32, 1 scaled int32 (this cell: " +
               std::string(valueEncodingName(options.encoding)) + ")."),
@@ -306,7 +309,7 @@ std::vector<RegisterInfo> statusAndResultWords(const RegisterMapOptions& options
               " ms)."),
       u16("response_id", reg::kResponseId, A::kRead, "",
           "Equals request_id once the result registers hold the complete result of that "
-          "request."),
+          "request; 0 (never a request) until the first answer."),
       u16("result_code", reg::kResultCode, A::kRead, "",
           "0 success (fixed); other codes see the result code table; 65535 pending."),
       u16("result_command", reg::kResultCommand, A::kRead, "",
@@ -336,11 +339,12 @@ std::vector<RegisterInfo> registerMap(const RegisterMapOptions& options) {
                      "RMS reprojection error of the target fit (capture_sample: of the captured "
                      "view); 0 if no target was fitted."));
   map.push_back(u16("command", reg::kCommand, A::kReadWrite, "",
-                    "1 locate_and_pick (fixed); 2 to 8 commissioning, see the command code "
+                    "1 locate_and_pick (fixed); 2 to 9 commissioning, see the command code "
                     "table. Write before incrementing request_id."));
   map.push_back(u16("job", reg::kJob, A::kReadWrite, "",
-                    "Selects the configured work target and grasp (accept: 1 = activate even if "
-                    "the verdict is not ok). Write before incrementing request_id."));
+                    "Selects the configured work target and grasp (locate_and_pick, "
+                    "teach_grasp; other commands ignore it). Write before incrementing "
+                    "request_id."));
   for (int i = 0; i < reg::kPoseValues; ++i) {
     map.push_back(real("robot_" + fields[i].name, reg::kRobotPose + 2 * i, A::kReadWrite,
                        fields[i].unit,
@@ -349,8 +353,9 @@ std::vector<RegisterInfo> registerMap(const RegisterMapOptions& options) {
   }
   for (auto& info : internal::commissioningRegisters(options)) map.push_back(std::move(info));
   map.push_back(u16("request_id", reg::kRequestId, A::kReadWrite, "",
-                    "Write a value different from the current one (current + 1) to start a "
-                    "request; command, job and robot pose must already be written."));
+                    "Write a value other than 0 and different from the current one (current + 1; "
+                    "65535 wraps to 1) to start a request: command, job and robot pose as they "
+                    "are then are the request's. 0 starts nothing and cancels nothing."));
   std::sort(map.begin(), map.end(),
             [](const RegisterInfo& a, const RegisterInfo& b) { return a.address < b.address; });
   return map;

@@ -1,11 +1,12 @@
 // The Modbus register map between the PLC and pickcelld: addresses, codes and the printable table.
 //
 // All registers are holding registers (FC03 read, FC06/FC16 write), 0-based protocol addresses
-// (add 40001 for the classic 4xxxx notation). The map has three blocks at fixed bases so that
+// (add 40001 for the classic 4xxxx notation). The map has four blocks at fixed bases so that
 // later versions can append registers to a block without moving anything:
-//   status  at   0 (read-only)   heartbeat, state, fault detail, the active encoding
-//   result  at 100 (read-only)   published atomically: response_id, result_code, setpoint ...
-//   request at 200 (read-write)  command, job, robot pose, request_id
+//   status        at   0 (read-only)   heartbeat, state, fault detail, the active encoding
+//   result        at 100 (read-only)   published atomically: response_id, result_code, setpoint
+//   request       at 200 (read-write)  command, job, robot pose, request_id
+//   commissioning at 300 (read-only)   capture count, solve state and result, checks, next pose
 // Addresses between blocks are unmapped: reading or writing them gives exception 02.
 //
 // The numbers marked "fixed" are relied on by outside tools and never change meaning.
@@ -28,7 +29,17 @@ class MapReader;
 namespace pickcell::cell {
 
 /// Bumped whenever an address or a meaning changes; appending registers to a block also bumps it.
-inline constexpr std::uint16_t kRegisterMapVersion = 2;
+/// Version 2 added the commissioning block, the commands 2 to 8 and the result codes 14 to 19.
+/// Version 3: command 9 accept_override is the only way to accept a verdict that is not ok
+/// (accept no longer reads `job`, so a job left from a pick cannot override); rollback after the
+/// first accept returns to the configuration's calibration (calibration_source 1); check_error_*
+/// read kNoCheckValue and drift_warning 0 after a check_pose that failed; calib_* read none
+/// while a solve runs. fault_code is 0 while booting, as in version 2 (only its text changed).
+inline constexpr std::uint16_t kRegisterMapVersion = 3;
+
+/// check_error_mm / _deg when there is no check to show: none since start, or the last
+/// check_pose failed. Negative, so that no distance or angle can be mistaken for it.
+inline constexpr double kNoCheckValue = -1.0;
 
 namespace reg {
 // Status block (read-only).
@@ -104,11 +115,12 @@ enum class Command : std::uint16_t {
   kLocateAndPick = 1,  ///< fixed: locate the work target, answer the flange setpoint
   kCaptureSample = 2,  ///< grab, detect the flange board, add (image, robot_*) to the capture set
   kSolve = 3,          ///< start calibrating the capture set in the background
-  kAccept = 4,         ///< make the last solved calibration the active one (job 1: override)
+  kAccept = 4,         ///< make the last solved calibration active; only with an ok verdict
   kRollback = 5,       ///< make the calibration active before the last accept active again
   kCheckPose = 6,      ///< compare robot_* with the flange pose the camera sees
   kTeachGrasp = 7,     ///< learn the job's work_T_flange from the image and robot_*
   kClearSamples = 8,   ///< start a new capture set (the old one is kept, renamed)
+  kAcceptOverride = 9,  ///< accept even though calib_verdict is not ok
 };
 
 /// `solve_state` register.
@@ -121,7 +133,7 @@ enum class SolveState : std::uint16_t {
 /// `calibration_source` register: where the active calibration came from.
 enum class CalibrationSource : std::uint16_t {
   kNone = 0,           ///< no calibration: picks answer calibration_missing
-  kConfiguration = 1,  ///< the configuration's `calibration` file
+  kConfiguration = 1,  ///< the configuration's `calibration` file (also rolled back to)
   kStateDirectory = 2,  ///< accepted (or rolled back) through commissioning
 };
 
@@ -141,8 +153,8 @@ enum class ResultCode : std::uint16_t {
   kNotReady = 11,           ///< request while booting or in fault
   kTimeout = 12,            ///< the cycle exceeded its time budget
   kInternalError = 13,      ///< bug or unexpected failure; see the daemon log
-  kNothingToAccept = 14,    ///< accept with no solved result, rollback with no previous one
-  kVerdictNotOk = 15,       ///< accept refused: the solve's verdict is not ok (job 1 overrides)
+  kNothingToAccept = 14,    ///< accept with no solution to take, rollback with nothing before
+  kVerdictNotOk = 15,       ///< accept refused: the verdict is not ok (accept_override takes it)
   kDuplicatePose = 16,      ///< capture with a robot pose already in the capture set
   kTooFewSamples = 17,      ///< solve with fewer samples than commissioning.min_samples
   kStorageError = 18,       ///< the state directory could not be written; nothing changed
@@ -155,6 +167,8 @@ std::string_view commandName(Command command);
 std::string_view commandDescription(Command command);
 /// Every command except kNone, in numeric order.
 std::vector<Command> allCommands();
+/// The command a `command` register value names; nullopt for kNone and unknown values.
+std::optional<Command> knownCommand(std::uint16_t code);
 std::string_view resultCodeName(ResultCode code);
 std::string_view resultCodeDescription(ResultCode code);
 /// Every defined result code, in numeric order (kPending last).

@@ -28,6 +28,8 @@ std::string_view commandName(Command command) {
       return "teach_grasp";
     case Command::kClearSamples:
       return "clear_samples";
+    case Command::kAcceptOverride:
+      return "accept_override";
   }
   return "unknown";
 }
@@ -46,9 +48,10 @@ std::string_view commandDescription(Command command) {
              "solve_state until 2 (done), then read calib_*. Activates nothing.";
     case Command::kAccept:
       return "Make the last solved calibration the active one (saved; survives a restart). "
-             "Refused unless calib_verdict is ok, or job = 1 is written as an override.";
+             "Refused unless calib_verdict is ok (job is not read; see accept_override).";
     case Command::kRollback:
-      return "Make the calibration that was active before the last accept active again.";
+      return "Make the calibration that was active before the last accept active again (the "
+             "configuration's own one too: calibration_source 1).";
     case Command::kCheckPose:
       return "With the flange board in view: predict the flange pose from the image and the "
              "active calibration, compare with robot_* (check_error_*, drift_warning).";
@@ -57,16 +60,26 @@ std::string_view commandDescription(Command command) {
              "learn and save the job's work_T_flange; used from the next pick.";
     case Command::kClearSamples:
       return "Start a new, empty capture set; the old one is kept under the state directory.";
+    case Command::kAcceptOverride:
+      return "Accept even though calib_verdict is not ok: like accept, but the verdict is not "
+             "checked. Still refused when the last solve found no solution.";
   }
   return "";
 }
 
 std::vector<Command> allCommands() {
   std::vector<Command> commands;
-  for (std::uint16_t c = 1; c <= static_cast<std::uint16_t>(Command::kClearSamples); ++c) {
+  for (std::uint16_t c = 1; c <= static_cast<std::uint16_t>(Command::kAcceptOverride); ++c) {
     commands.push_back(static_cast<Command>(c));
   }
   return commands;
+}
+
+std::optional<Command> knownCommand(std::uint16_t code) {
+  for (const Command command : allCommands()) {
+    if (static_cast<std::uint16_t>(command) == code) return command;
+  }
+  return std::nullopt;
 }
 
 namespace internal {
@@ -81,27 +94,32 @@ std::vector<RegisterInfo> commissioningRegisters(const RegisterMapOptions& optio
       u16("solve_count", reg::kSolveCount, A::kRead, "",
           "Increments when a solve ends (wraps); a change tells the PLC a new result is there."),
       u16("calib_verdict", reg::kCalibVerdict, A::kRead, "",
-          "Verdict of the last solve, see the verdict table; 65535 none yet."),
+          "Verdict of the last solve, see the verdict table; 65535 none (no solve yet, or one "
+          "is running: then every calib_* reads none, counts and values 0)."),
       u16("calib_outliers", reg::kCalibOutliers, A::kRead, "",
           "Samples the last solve excluded as inconsistent with the others."),
       u16("calib_samples_used", reg::kCalibSamplesUsed, A::kRead, "",
-          "Samples in the last solve's solution."),
+          "Samples in the last solve's solution; 0 when it found none."),
       real("calib_rms_px", reg::kCalibRms, A::kRead, "px",
            "Reprojection RMS of the last solve over its inliers."),
       real("calib_sigma_mm", reg::kCalibSigmaMm, A::kRead, "mm",
-           "1 sigma of the solved base_T_camera position, largest axis."),
+           "Largest per-axis 1 sigma of the solved base_T_camera position."),
       real("calib_sigma_deg", reg::kCalibSigmaDeg, A::kRead, "deg",
-           "1 sigma of the solved base_T_camera rotation, largest axis."),
+           "Largest per-axis 1 sigma of the solved base_T_camera rotation."),
       real("calib_predicted_error_mm", reg::kCalibPredictedError, A::kRead, "mm",
            "Predicted largest 1-sigma pick position error over the configured workspace."),
       u16("calibration_source", reg::kCalibrationSource, A::kRead, "",
-          "Active calibration: 0 none, 1 the configuration's file, 2 accepted by commissioning."),
+          "Active calibration: 0 none, 1 the configuration's file (also after a rollback to "
+          "it), 2 accepted by commissioning."),
       u16("drift_warning", reg::kDriftWarning, A::kRead, "",
-          "1 when the last check_pose exceeded commissioning.drift_warning_mm or _deg."),
+          "1 when the last check_pose exceeded commissioning.drift_warning_mm or _deg; 0 after "
+          "a check_pose that failed."),
       real("check_error_mm", reg::kCheckErrorMm, A::kRead, "mm",
-           "Last check_pose: distance between predicted and robot_* flange positions."),
+           "Last check_pose: distance between predicted and robot_* flange positions; -1 when "
+           "the last check_pose failed or none was made since start."),
       real("check_error_deg", reg::kCheckErrorDeg, A::kRead, "deg",
-           "Last check_pose: rotation angle between predicted and robot_* flange poses."),
+           "Last check_pose: rotation angle between predicted and robot_* flange poses; -1 when "
+           "the last check_pose failed or none was made since start."),
       u16("next_pose_index", reg::kNextPoseIndex, A::kRead, "",
           "Index in the pose plan of the suggested next capture pose; 65535 none."),
   };

@@ -2,6 +2,7 @@
 
 #include <fstream>
 #include <sstream>
+#include <string_view>
 
 #include "calibration/report.hpp"
 #include "io/atomic_file.hpp"
@@ -27,6 +28,22 @@ std::string readBytes(const fs::path& path) {
   return text.str();
 }
 
+// The first line of a kept copy; the configuration file's path follows it on the same line.
+constexpr std::string_view kKeptMarker =
+    "# pickcelld: kept for rollback, a copy of the configuration's calibration ";
+
+// The configuration's calibration file as a kept copy: the marker line, then its bytes. Throws
+// pickcell::InputError when it cannot be read or is no eye-to-hand calibration.
+std::string keptCopy(const fs::path& configuration_file) {
+  const std::string path = configuration_file.string();
+  if (path.find('\n') != std::string::npos) {
+    throw InputError(path, 0, "", "has a newline in its name; it cannot be named in a kept copy");
+  }
+  const std::string bytes = readBytes(configuration_file);
+  cellCalibration(calibration::readCalibrationFile(configuration_file), path);
+  return std::string(kKeptMarker) + path + "\n" + bytes;
+}
+
 }  // namespace
 
 CellCalibration cellCalibration(const calibration::CalibrationRecord& record,
@@ -40,10 +57,17 @@ CellCalibration cellCalibration(const calibration::CalibrationRecord& record,
   c.camera = record.camera;
   c.base_T_camera = record.robot_T_camera;
   c.flange_T_target = record.robot_T_target;
-  // The file keeps sqrt(trace) sigmas; the per-axis ones exist only right after a solve.
+  // The largest per-axis 1 sigma, as calib_sigma_* give it: from the solve, or read from the
+  // file (uncertainty.camera_axes_*). Not its sqrt(trace) (uncertainty.camera_mm), another
+  // quantity: a file without the per-axis keys leaves the sigma not known (0).
   const auto& cov = record.camera_covariance;
-  c.sigma_mm = cov.available ? cov.sigma.head<3>().maxCoeff() : record.camera_sigma_mm;
-  c.sigma_deg = cov.available ? cov.sigma.tail<3>().maxCoeff() : record.camera_sigma_deg;
+  if (cov.available) {
+    c.sigma_mm = cov.sigma.head<3>().maxCoeff();
+    c.sigma_deg = cov.sigma.tail<3>().maxCoeff();
+  } else if (record.camera_axis_sigma) {
+    c.sigma_mm = record.camera_axis_sigma->head<3>().maxCoeff();
+    c.sigma_deg = record.camera_axis_sigma->tail<3>().maxCoeff();
+  }
   c.file = file;
   c.created = record.provenance.created;
   c.pickcell_version = record.provenance.pickcell_version;
@@ -52,7 +76,7 @@ CellCalibration cellCalibration(const calibration::CalibrationRecord& record,
 }
 
 std::optional<calibration::CalibrationRecord> StateStore::readActive() const {
-  if (!fileExists(activeFile())) return std::nullopt;
+  if (!fileExists(activeFile()) || keptConfiguration(activeFile())) return std::nullopt;
   calibration::CalibrationRecord record = calibration::readCalibrationFile(activeFile());
   cellCalibration(record, activeFile().string());  // refuses eye-in-hand
   return record;
@@ -62,11 +86,36 @@ bool StateStore::hasPrevious() const {
   return fileExists(previousFile());
 }
 
-void StateStore::accept(const calibration::CalibrationRecord& record) {
+std::optional<fs::path> StateStore::keptConfiguration(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::string first;
+  if (!in || !std::getline(in, first) || first.rfind(kKeptMarker, 0) != 0) return std::nullopt;
+  return fs::path(first.substr(kKeptMarker.size()));
+}
+
+std::string StateStore::accept(const calibration::CalibrationRecord& record,
+                               const std::optional<fs::path>& configuration_file) {
   io::createDirectoriesDurably(directory_);
   // Previous first: a crash after it leaves the old calibration active and also as previous.
-  if (fileExists(activeFile())) io::writeFileAtomically(previousFile(), readBytes(activeFile()));
+  std::string problem;
+  if (fileExists(activeFile())) {
+    io::writeFileAtomically(previousFile(), readBytes(activeFile()));
+  } else {
+    std::string kept;
+    try {
+      if (configuration_file) kept = keptCopy(*configuration_file);
+    } catch (const InputError& e) {
+      problem = e.what();
+    }
+    // Nothing kept: a previous file left over was not in service before this accept.
+    if (kept.empty()) {
+      io::removeTree(previousFile());
+    } else {
+      io::writeFileAtomically(previousFile(), kept);
+    }
+  }
   calibration::writeCalibrationFile(activeFile(), record);
+  return problem;
 }
 
 calibration::CalibrationRecord StateStore::rollback() {

@@ -4,6 +4,10 @@
 //   calibration.previous.yaml  the one it replaced (rollback swaps the two)
 //   grasps.yaml                taught work_T_flange per job (teach_grasp)
 //   capture/                   the current capture set (capture_set.hpp); capture-<time>/ old ones
+// When the configuration's own calibration was in service at an accept, its bytes are kept as
+// calibration.previous.yaml behind a first comment line naming the configuration's file (a "kept
+// copy"), so that rollback returns to it. While a kept copy is calibration.yaml (after such a
+// rollback), the configuration's file is the one in service, also after a restart.
 // Every file is replaced atomically (io::writeFileAtomically), so a crash at any moment leaves
 // either the old or the new state, and the daemon starts from whichever it finds.
 #pragma once
@@ -29,14 +33,23 @@ class StateStore {
   std::filesystem::path graspsFile() const { return directory_ / "grasps.yaml"; }
   std::filesystem::path captureDirectory() const { return directory_ / "capture"; }
 
-  /// The accepted calibration, nullopt when none was accepted. Throws pickcell::InputError for a
-  /// file that exists but cannot be read or is not an eye-to-hand calibration.
+  /// The accepted calibration, nullopt when none was accepted or the active file is a kept copy
+  /// (the configuration's file is in service). Throws pickcell::InputError for a file that
+  /// exists but cannot be read or is not an eye-to-hand calibration.
   std::optional<calibration::CalibrationRecord> readActive() const;
   bool hasPrevious() const;
+  /// The configuration file that `file` is a kept copy of; nullopt for an ordinary calibration
+  /// file and for one that does not exist.
+  static std::optional<std::filesystem::path> keptConfiguration(const std::filesystem::path& file);
 
-  /// Makes `record` the active calibration; the active one (if any) becomes the previous one.
-  /// Throws pickcell::InputError when a file cannot be written; the active one is then unchanged.
-  void accept(const calibration::CalibrationRecord& record);
+  /// Makes `record` the active calibration; what was in service becomes the previous one: the
+  /// active file, or without one a kept copy of `configuration_file` (the configuration's
+  /// calibration, when it is in service). With neither nothing was in service and an old
+  /// previous file is removed. Returns why `configuration_file` could not be kept ("" when it
+  /// was or none was given); there is then no previous. Throws pickcell::InputError when a file
+  /// cannot be written; the active one is then unchanged.
+  std::string accept(const calibration::CalibrationRecord& record,
+                     const std::optional<std::filesystem::path>& configuration_file = {});
   /// Swaps the active and the previous calibration and returns the new active one. Throws
   /// pickcell::InputError without a previous calibration or when a file cannot be written.
   calibration::CalibrationRecord rollback();

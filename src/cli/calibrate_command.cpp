@@ -21,6 +21,7 @@
 #include "cli/cli.hpp"
 #include "cli/commands.hpp"
 #include "cli/detections.hpp"
+#include "io/count_text.hpp"
 #include "io/errors.hpp"
 #include "vision/pnp.hpp"
 
@@ -77,16 +78,22 @@ void listRejected(const Dataset& dataset, const DetectionRun& run, std::ostream&
 bool tooFew(std::size_t usable, std::size_t total, std::size_t needed, const std::string& what,
             std::ostream& err) {
   if (usable >= needed) return false;
-  err << "pickcell: error: only " << usable << " of " << total << " images show the target, but "
-      << what << " needs at least " << needed
-      << "; record more views (see the warnings above for the images left out)\n";
+  err << "pickcell: error: only " << usable << " of " << io::countText(total, "image")
+      << (usable == 1 ? " shows" : " show") << " the target, but " << what << " needs at least "
+      << needed << "; record more views (see the warnings above for the images left out)\n";
   return true;
 }
 
-void reportSolverFailure(const calibration::Result& result, std::ostream& err) {
+void reportSolverFailure(const Dataset& dataset, const calibration::Result& result,
+                         std::ostream& err) {
   err << "pickcell: error: calibration failed (" << calibration::statusName(result.status) << ")";
   if (!result.message.empty()) err << ": " << result.message;
   err << "\n";
+  // The solver sees samples only; which file and key to look at is known here.
+  if (const std::string hint = calibration::solverFailureHint(dataset, result.status);
+      !hint.empty()) {
+    err << "pickcell: hint: " << hint << "\n";
+  }
 }
 
 // Fills one checked sample from a detection and a calibration.
@@ -181,7 +188,7 @@ int printVerifyReport(calibration::VerifyReport& report, bool json, const Limits
   }
   for (const std::string& f : failed) {
     console.err << "pickcell: error: accuracy check failed: " << f << " (over "
-                << report.stats.count << " samples)\n";
+                << io::countText(static_cast<std::size_t>(report.stats.count), "sample") << ")\n";
   }
   if (!failed.empty()) return kExitNoResult;
   if (limits.any() && !console.quiet) {
@@ -359,9 +366,10 @@ void checkWritable(const fs::path& out_path) {
 
 // calibrate --quiet: the result in one line.
 std::string resultLine(const calibration::CalibrationRecord& r, const fs::path& out_path) {
-  std::string line = "calibrated: " + std::to_string(r.used) + " of " + std::to_string(r.total) +
-                     " images used (" + std::to_string(r.outliers) + " outliers), reprojection " +
-                     fixed(r.rms_px, 3) + " px RMS";
+  std::string line = "calibrated: " + std::to_string(r.used) + " of " +
+                     io::countText(static_cast<std::size_t>(r.total), "image") + " used (" +
+                     io::countText(static_cast<std::size_t>(r.outliers), "outlier") +
+                     "), reprojection " + fixed(r.rms_px, 3) + " px RMS";
   if (r.camera_sigma_mm > 0 || r.camera_sigma_deg > 0) {
     line += ", " + std::string(calibration::cameraKey(r.mount)) + " 1-sigma " +
             fixed(r.camera_sigma_mm, 3) + " mm, " + fixed(r.camera_sigma_deg, 4) + " deg";
@@ -455,7 +463,7 @@ int runCalibrate(const ParsedArgs& parsed, const Console& loud_console) {
   solve.result =
       calibration::calibrate(vision::objectPoints(dataset.target), solve.samples, solve.options);
   if (solve.result.status != calibration::Status::kSuccess) {
-    reportSolverFailure(solve.result, console.err);
+    reportSolverFailure(dataset, solve.result, console.err);
     return kExitNoResult;
   }
   if (!solve.result.message.empty() && !console.quiet) {

@@ -77,6 +77,27 @@ std::string viewLine(const View& v, std::size_t name_width) {
   return line + "\n";
 }
 
+// "calibrated", "nominal" (camera.yaml's calibrated: false: camera_T_target is approximate), or
+// null without camera.yaml.
+Document intrinsicsValue(const Dataset& dataset) {
+  if (!dataset.camera) return Document();
+  return dataset.camera->calibrated ? "calibrated" : "nominal";
+}
+
+// Where camera_T_target comes from, when it is not from calibrated intrinsics.
+void noteIntrinsics(const Dataset& dataset, const Console& console) {
+  if (console.quiet) return;
+  const std::string dir = dataset.directory.string();
+  if (!dataset.camera) {
+    console.err << "pickcell: note: no camera.yaml in " << dir
+                << ": image points only, no camera_T_target\n";
+  } else if (!dataset.camera->calibrated) {
+    console.err << "pickcell: note: camera.yaml in " << dir
+                << " says calibrated: false: camera_T_target is from these nominal intrinsics, "
+                   "so it is approximate (calibrated intrinsics give the exact pose)\n";
+  }
+}
+
 int printViews(const Dataset& dataset, const std::vector<View>& views, bool json,
                const Console& console) {
   const auto object_points = vision::objectPoints(dataset.target);
@@ -85,19 +106,21 @@ int printViews(const Dataset& dataset, const std::vector<View>& views, bool json
   if (json) {
     Document images = Document::array();
     for (const View& v : views) images.push_back(viewValue(v, object_points));
-    Document doc = {{"format", "pickcell-detect-1"},
-                    {"dataset", dataset.directory.string()},
-                    {"camera", dataset.camera ? calibration::report::cameraValue(*dataset.camera)
-                                              : Document()},
-                    {"found", found},
-                    {"total", static_cast<int>(views.size())},
-                    {"images", std::move(images)}};
+    Document doc = {
+        {"format", "pickcell-detect-1"},
+        {"dataset", dataset.directory.string()},
+        {"camera", dataset.camera ? calibration::report::cameraValue(*dataset.camera) : Document()},
+        {"intrinsics", intrinsicsValue(dataset)},
+        {"found", found},
+        {"total", static_cast<int>(views.size())},
+        {"images", std::move(images)}};
     console.out << io::json_write::toJson(doc);
   } else {
     std::size_t name_width = 0;
     for (const View& v : views) name_width = std::max(name_width, v.entry->image_text.size());
     for (const View& v : views) console.out << viewLine(v, name_width);
-    console.out << "\n  target found in " << found << " of " << views.size() << " images\n";
+    console.out << "\n  target found in " << found << " of " << views.size()
+                << (views.size() == 1 ? " image\n" : " images\n");
   }
   return found > 0 ? kExitOk : kExitNoResult;
 }
@@ -114,10 +137,7 @@ int runDetect(const ParsedArgs& parsed, const Console& console) {
   const calibration::DetectionRun run = detectWithCache(
       dataset, dataset.camera ? calibration::cameraSize(*dataset.camera) : std::nullopt,
       "camera.yaml", {datasetDetectionsFile(dataset)}, datasetDetectionsFile(dataset), console);
-  if (!dataset.camera && !console.quiet) {
-    console.err << "pickcell: note: no camera.yaml in " << dataset.directory.string()
-                << ": image points only, no camera_T_target\n";
-  }
+  noteIntrinsics(dataset, console);
   const auto object_points = vision::objectPoints(dataset.target);
   std::vector<View> views(dataset.entries.size());
   for (std::size_t i = 0; i < views.size(); ++i) {

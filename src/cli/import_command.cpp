@@ -16,8 +16,10 @@
 #include "calibration/dataset.hpp"
 #include "calibration/report.hpp"
 #include "io/atomic_file.hpp"
+#include "io/count_text.hpp"
 #include "io/errors.hpp"
 #include "io/yaml_read.hpp"
+#include "sim/output_directory.hpp"
 
 namespace pickcell::cli {
 namespace {
@@ -81,28 +83,54 @@ std::vector<double> readPoseVector(const fs::path& path) {
   return values;
 }
 
-std::vector<VispSample> findSamples(const fs::path& src) {
+// SRC_DIR's franka_pose_rPe_N.yaml and franka_image-N.png, by N.
+struct VispFiles {
+  std::map<std::string, fs::path> poses;
+  std::map<std::string, fs::path> images;
+};
+
+VispFiles listVispFiles(const fs::path& src) {
   const std::regex pose_name(R"(franka_pose_rPe_(\d+)\.yaml)");
-  std::vector<VispSample> samples;
+  const std::regex image_name(R"(franka_image-(\d+)\.png)");
+  VispFiles files;
+  std::error_code ec;
   for (const auto& entry : fs::directory_iterator(src)) {
     std::smatch m;
     const std::string name = entry.path().filename().string();
-    if (!std::regex_match(name, m, pose_name)) continue;
-    VispSample s;
-    s.number = std::stoi(m[1].str());
-    s.pose_file = entry.path();
-    s.image = src / ("franka_image-" + m[1].str() + ".png");
-    std::error_code ec;
-    if (!fs::is_regular_file(s.image, ec)) {
-      throw InputError(s.pose_file.string(), 0, "",
-                       "has no image: expected " + s.image.string() + " beside it");
+    if (!entry.is_regular_file(ec)) continue;
+    if (std::regex_match(name, m, pose_name)) files.poses[m[1].str()] = entry.path();
+    if (std::regex_match(name, m, image_name)) files.images[m[1].str()] = entry.path();
+  }
+  return files;
+}
+
+// The samples: each pose file with its image. A file without its partner is left out, and a
+// warning names it and the file that is missing.
+std::vector<VispSample> findSamples(const fs::path& src, std::ostream& err, std::size_t& left_out) {
+  const VispFiles files = listVispFiles(src);
+  std::vector<VispSample> samples;
+  for (const auto& [number, pose_file] : files.poses) {
+    const auto image = files.images.find(number);
+    if (image == files.images.end()) {
+      err << "pickcell: warning: " << pose_file.string() << ": left out: no image franka_image-"
+          << number << ".png beside it\n";
+      ++left_out;
+      continue;
     }
-    s.values = readPoseVector(s.pose_file);
-    samples.push_back(std::move(s));
+    samples.push_back({std::stoi(number), pose_file, image->second, readPoseVector(pose_file)});
+  }
+  for (const auto& [number, image] : files.images) {
+    if (files.poses.count(number)) continue;
+    err << "pickcell: warning: " << image.string() << ": left out: no pose file franka_pose_rPe_"
+        << number << ".yaml beside it\n";
+    ++left_out;
   }
   if (samples.empty()) {
     throw InputError(src.string(), 0, "",
-                     "has no franka_pose_rPe_N.yaml files (expected ViSP hand-eye data)");
+                     files.poses.empty()
+                         ? "has no franka_pose_rPe_N.yaml files (expected ViSP hand-eye data)"
+                         : "has no franka_pose_rPe_N.yaml with its franka_image-N.png (expected "
+                           "ViSP hand-eye data)");
   }
   std::sort(samples.begin(), samples.end(),
             [](const VispSample& a, const VispSample& b) { return a.number < b.number; });
@@ -256,18 +284,11 @@ int runImportVisp(const ParsedArgs& parsed, const Console& console) {
     throw InputError(src.string(), 0, "", "is not a directory (expected ViSP hand-eye data)");
   }
   const calibration::Mount mount = mountOf(src, parsed.value("mount"));
-  if (fs::exists(out, ec)) {
-    if (!fs::is_directory(out, ec)) {
-      throw InputError(out.string(), 0, "", "exists and is not a directory");
-    }
-    if (!fs::is_empty(out, ec) && !parsed.flag("force")) {
-      throw InputError(out.string(), 0, "",
-                       "exists and is not empty; use --force to write into it");
-    }
-  }
+  sim::checkOutputDirectory(out, parsed.flag("force"), "write into it");
 
   // Read and check everything before writing anything.
-  const std::vector<VispSample> samples = findSamples(src);
+  std::size_t left_out = 0;
+  const std::vector<VispSample> samples = findSamples(src, console.err, left_out);
   const fs::path xml = src / "franka_camera.xml";
   const vision::CameraIntrinsics camera = readVispCamera(xml);
   std::string target_summary;
@@ -301,9 +322,12 @@ int runImportVisp(const ParsedArgs& parsed, const Console& console) {
       out / "dataset.yaml",
       "mount: " + std::string(calibration::mountName(mount)) + "\npose_format: xyz_m_thetau\n");
   io::writeFileAtomically(out / "poses.csv", poses);
-  console.out << "imported " << samples.size() << " samples into " << out.string() << " ("
-              << calibration::mountName(mount) << ", " << target_summary << ", camera "
-              << camera.width << "x" << camera.height << " fx " << numberText(camera.fx) << ")\n";
+  console.out << "imported " << io::countText(samples.size(), "sample") << " into " << out.string()
+              << " (" << calibration::mountName(mount) << ", " << target_summary << ", camera "
+              << camera.width << "x" << camera.height << " fx " << numberText(camera.fx) << ")"
+              << (left_out ? "; " + io::countText(left_out, "file") + " left out, see the warnings"
+                           : "")
+              << "\n";
   return kExitOk;
 }
 

@@ -65,18 +65,15 @@ double numberOption(const ParsedArgs& parsed, const std::string& option, double 
   return parsed.number(option, min, max, expected).value_or(fallback);
 }
 
-// The conventions of 6 or 7 numbers: a robot program takes one pose per line.
+// Any convention of poses.csv: the plan's poses are recorded and go back into a dataset.
 PoseConvention formatOption(const ParsedArgs& parsed) {
   const std::string name = parsed.value("format").value_or("xyz_mm_rpy_deg");
-  const auto convention = geometry::parsePoseConvention(name);
-  if (convention && geometry::columnNames(*convention).size() <= 7) return *convention;
+  if (const auto convention = geometry::parsePoseConvention(name)) return *convention;
   std::string names;
   for (PoseConvention c : geometry::allPoseConventions()) {
-    if (geometry::columnNames(c).size() > 7) continue;
     names += (names.empty() ? "" : ", ") + std::string(geometry::conventionName(c));
   }
-  throw UsageError(
-      kCommand, "--format is '" + name + "', expected a 6- or 7-value pose convention: " + names);
+  throw UsageError(kCommand, "--format is '" + name + "', expected a pose convention: " + names);
 }
 
 long long integerOption(const ParsedArgs& parsed, const std::string& option, long long fallback,
@@ -108,11 +105,22 @@ calibration::PlanRequest planRequest(const ParsedArgs& parsed) {
   return r;
 }
 
-// Millimetres and degrees to 0.001, metres, radians and quaternions to 1e-6 (1 um).
+bool isMillimetrePosition(PoseConvention c, std::size_t column) {
+  switch (c) {
+    case PoseConvention::kXyzMmRpyDeg:
+    case PoseConvention::kXyzMmQuatWxyz:
+      return column < 3;
+    case PoseConvention::kMatrix:
+      return column == 3 || column == 7 || column == 11;  // m03, m13, m23
+    default:
+      return false;
+  }
+}
+
+// Millimetres and degrees to 0.001; metres, radians, quaternions and rotation matrix entries to
+// 1e-6 (1 um, 0.00006 deg).
 std::string valueText(PoseConvention c, std::size_t column, double value) {
-  const bool mm_position =
-      column < 3 && (c == PoseConvention::kXyzMmRpyDeg || c == PoseConvention::kXyzMmQuatWxyz);
-  const int decimals = mm_position || c == PoseConvention::kXyzMmRpyDeg ? 3 : 6;
+  const int decimals = isMillimetrePosition(c, column) || c == PoseConvention::kXyzMmRpyDeg ? 3 : 6;
   char text[64];
   std::snprintf(text, sizeof text, "%.*f", decimals, value);
   std::string s = text;
@@ -173,7 +181,8 @@ int runPlan(const ParsedArgs& parsed, const Console& console) {
   if (out) io::writeFileAtomically(fs::path(*out), csvText(plan, convention));
   console.out << listText(plan, convention) << plan.message << "\n";
   if (out) {
-    console.err << "pickcell: wrote " << plan.poses.size() << " poses (base_T_flange, "
+    console.err << "pickcell: wrote " << plan.poses.size()
+                << (plan.poses.size() == 1 ? " pose" : " poses") << " (base_T_flange, "
                 << geometry::conventionName(convention) << ") to " << *out << "\n";
   }
   return kExitOk;

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "calibration/calibration_file.hpp"
+#include "cell/state_store.hpp"
 #include "cli/cli.hpp"
 #include "io/errors.hpp"
 #include "io/json_write.hpp"
@@ -84,6 +86,35 @@ std::vector<std::string> exceeded(const service::ReplaySummary& s, double max_mm
   return problems;
 }
 
+// --calibration FILE in place of the one pickcelld would use; the same checks as at its start.
+void useCalibration(service::DaemonConfig& config, const std::string& file) {
+  const calibration::CalibrationRecord record = calibration::readCalibrationFile(file);
+  cell::CellCalibration given = cell::cellCalibration(record, file);
+  const auto [width, height] = service::configuredImageSize(config.camera);
+  if (width > 0 && (width != given.camera.width || height != given.camera.height)) {
+    throw InputError(file, 0, "camera",
+                     "is for " + std::to_string(given.camera.width) + "x" +
+                         std::to_string(given.camera.height) + " images, but the camera delivers " +
+                         std::to_string(width) + "x" + std::to_string(height));
+  }
+  config.calibration = std::move(given);
+  config.calibration_file = file;
+}
+
+// Which calibration the records run through, said first: an accepted one in the state directory
+// takes precedence over the configuration's `calibration:` key, as in pickcelld.
+std::string calibrationLine(const service::DaemonConfig& config, bool given) {
+  if (!config.calibration) return "no calibration: every pick replays as calibration_missing";
+  const cell::CellCalibration& c = *config.calibration;
+  std::string why = given ? "given with --calibration"
+                    : config.calibration_source == cell::CalibrationSource::kStateDirectory
+                        ? "accepted through commissioning; pickcelld uses it instead of the "
+                          "configuration's calibration key"
+                        : "the configuration's calibration key";
+  return "calibration " + c.file + " (" + why + ")" +
+         (c.created.empty() ? "" : ", created " + c.created);
+}
+
 void printSummary(const service::ReplaySummary& s, std::ostream& out) {
   out << "replayed " << s.replayed << " of " << s.records << " records: " << s.same_result
       << " with the recorded result, " << s.changed_result << " changed; setpoints moved at most "
@@ -95,7 +126,8 @@ void printSummary(const service::ReplaySummary& s, std::ostream& out) {
 const io::CommandSpec& replaySpec() {
   static const io::CommandSpec spec{
       "pickcell replay",
-      {"--config FILE [DIR] [--failures] [--json] [--max-position-mm X] [--max-rotation-deg Y]"},
+      {"--config FILE [DIR] [--calibration CAL] [--failures] [--json] [--max-position-mm X] "
+       "[--max-rotation-deg Y]"},
       "Runs the images of pickcelld's cycle records again, each once and in the order\n"
       "they were recorded, through the configuration FILE as it is now: its calibration\n"
       "(or the one accepted through commissioning), jobs, workspace and limits. Each pick\n"
@@ -105,13 +137,16 @@ const io::CommandSpec& replaySpec() {
       "records/ is read) or a records directory; default: FILE's state_directory.\n",
       {},
       {{"config", "FILE", "pickcelld's configuration (required)"},
+       {"calibration", "CAL", "replay through this calibration file instead (a candidate)"},
        {"failures", "", "only the records whose recorded result is not success"},
        {"json", "", "one JSON object per record, in an array, instead of the table"},
        {"max-position-mm", "X", "exit 1 when a setpoint moved more than X mm (default: any)"},
        {"max-rotation-deg", "Y", "exit 1 when a setpoint turned more than Y deg (default: any)"}},
-      "With either limit, a result that changed also exits 1.\n",
+      "The calibration used is named on stderr first. With either limit, a result that\n"
+      "changed, or no record replayed at all, also exits 1.\n",
       {{"0", "replayed (within the limits, when given)"},
-       {"1", "a limit was given and a result changed or a setpoint moved beyond it"},
+       {"1", "a limit was given and a result changed, a setpoint moved beyond it, or nothing "
+            "was replayed"},
        {"2", "usage error, the configuration is not valid, or DIR is no directory"}}};
   return spec;
 }
@@ -124,7 +159,11 @@ int runReplay(const io::ParsedArgs& parsed, const Console& console) {
   }
   const auto max_mm = parsed.number("max-position-mm", 0, 1e6, "a distance in mm, >= 0");
   const auto max_deg = parsed.number("max-rotation-deg", 0, 180, "an angle in deg, 0..180");
-  const service::DaemonConfig config = service::loadDaemonConfig(*config_file);
+  service::DaemonConfig config = service::loadDaemonConfig(*config_file);
+  const auto calibration_file = parsed.value("calibration");
+  if (calibration_file) useCalibration(config, *calibration_file);
+  console.err << "pickcell replay: " << calibrationLine(config, calibration_file.has_value())
+              << "\n";
   const fs::path dir = service::recordsDirectory(
       parsed.positional.empty() ? config.state_directory.string() : parsed.positional[0]);
   std::vector<std::string> skipped_files;
@@ -148,8 +187,15 @@ int runReplay(const io::ParsedArgs& parsed, const Console& console) {
     printSummary(summary, console.out);
   }
   if (!max_mm && !max_deg) return kExitOk;
-  const auto problems = exceeded(summary, max_mm.value_or(std::numeric_limits<double>::infinity()),
-                                 max_deg.value_or(std::numeric_limits<double>::infinity()));
+  auto problems = exceeded(summary, max_mm.value_or(std::numeric_limits<double>::infinity()),
+                           max_deg.value_or(std::numeric_limits<double>::infinity()));
+  // A gate that checked nothing must not pass.
+  if (summary.replayed == 0) {
+    problems.push_back(summary.records == 1
+                           ? std::string("nothing was replayed: the only record has no kept image")
+                           : "nothing was replayed: none of the " +
+                                 std::to_string(summary.records) + " records has a kept image");
+  }
   for (const std::string& problem : problems) console.err << "pickcell replay: " << problem << "\n";
   return problems.empty() ? kExitOk : kExitNoResult;
 }

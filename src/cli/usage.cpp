@@ -117,7 +117,9 @@ const CommandSpec& detectSpec() {
       "PnP RMS.\n",
       {},
       {{"json", "",
-        "{format: \"pickcell-detect-1\", dataset, camera, found, total, images: [{image, "
+        "{format: \"pickcell-detect-1\", dataset, camera, intrinsics: \"calibrated\" or "
+        "\"nominal\" (camera.yaml's calibrated: false; camera_T_target is then approximate) or "
+        "null, found, total, images: [{image, "
         "found, failure, image_points: [[u, v], ...] (px), object_indices, object_points_mm: "
         "[[x, y, z], ...] (target frame), camera_T_target: 4x4 rows (mm) or null, rms_px}]}"}},
       {},
@@ -176,8 +178,10 @@ const CommandSpec& planSpec() {
        {"margin-px", "PX", "free image border around the board (default 5 % of the smaller side)"},
        {"seed", "S", "another seed gives another plan of the same kind (default 1)"},
        {"format", "C",
-        "pose convention of the list and the CSV: xyz_mm_rpy_deg (default), xyz_m_rotvec_rad, "
-        "xyz_mm_quat_wxyz, xyz_m_thetau, xyz_m_quat_xyzw"},
+        "pose convention of the list and the CSV, any of a dataset's pose_format: "
+        "xyz_mm_rpy_deg (default), xyz_m_rotvec_rad, xyz_mm_quat_wxyz, xyz_m_thetau, "
+        "xyz_m_quat_xyzw, matrix (16 numbers m00..m33 per pose, row-major, mm), matrix_m (the "
+        "same in m)"},
        {"out", "FILE",
         "also write the poses as CSV (header index and the convention's columns), atomically; "
         "a plan, not a dataset's poses.csv (it has no image column)"}},

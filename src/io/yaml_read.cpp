@@ -1,8 +1,12 @@
 #include "io/yaml_read.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
 #include <stdexcept>
 #include <utility>
 
@@ -21,10 +25,41 @@ std::string kindName(const YAML::Node& node) {
     case YAML::NodeType::Null:
       return "nothing";
     case YAML::NodeType::Scalar:
-      return "'" + node.Scalar() + "'";
+      return shownScalar(node.Scalar());
     default:
       return "nothing";
   }
+}
+
+// What a file that is not text at all is (an image given where a YAML file is expected), from
+// its first bytes; empty for text. Named, so the message is not a parser's complaint about a byte.
+std::string binaryKind(std::string_view bytes) {
+  using namespace std::string_view_literals;
+  static constexpr std::pair<std::string_view, std::string_view> kSignatures[] = {
+      {"\x89PNG\r\n\x1a\n"sv, "a PNG image"sv},
+      {"\xFF\xD8\xFF"sv, "a JPEG image"sv},
+      {"II*\0"sv, "a TIFF image"sv},
+      {"MM\0*"sv, "a TIFF image"sv},
+      {"\x1F\x8B"sv, "a gzip archive"sv},
+      {"PK\x03\x04"sv, "a zip archive"sv},
+      {"%PDF-"sv, "a PDF document"sv}};
+  for (const auto& [magic, name] : kSignatures) {
+    if (bytes.substr(0, magic.size()) == magic) return std::string(name);
+  }
+  // UTF-16 and UTF-32 text (which YAML allows) holds NUL bytes: only with its byte order mark.
+  const bool wide = bytes.substr(0, 2) == "\xFF\xFE"sv || bytes.substr(0, 2) == "\xFE\xFF"sv ||
+                    bytes.substr(0, 4) == "\0\0\xFE\xFF"sv;
+  const std::size_t nul = bytes.find('\0');
+  if (wide || nul == std::string_view::npos) return "";
+  return "a binary file (a NUL byte at offset " + std::to_string(nul) + ")";
+}
+
+std::string readBytes(const std::string& path, std::string_view what) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  if (!in) throw InputError(path, 0, "", "cannot be read (expected " + std::string(what) + ")");
+  return bytes.str();
 }
 
 void requireScalar(const YAML::Node& node, const std::string& file, const std::string& key,
@@ -38,7 +73,36 @@ void requireScalar(const YAML::Node& node, const std::string& file, const std::s
   }
 }
 
+// yaml-cpp keeps both entries of a key given twice and a lookup finds the first, so the second
+// would be ignored without a word: refused, naming both lines.
+void refuseRepeatedKeys(const YAML::Node& map, const std::string& file, const std::string& path) {
+  std::map<std::string, int> first_line;
+  for (auto it = map.begin(); it != map.end(); ++it) {
+    if (!it->first.IsScalar()) continue;
+    const auto [first, fresh] = first_line.emplace(it->first.Scalar(), lineOf(it->first));
+    if (!fresh) {
+      throw InputError(file, lineOf(it->first), joinKey(path, it->first.Scalar()),
+                       "is given twice (first at line " + std::to_string(first->second) +
+                           "), expected each key once");
+    }
+  }
+}
+
 }  // namespace
+
+std::string shownScalar(std::string_view text) {
+  constexpr std::size_t kShown = 40;
+  const auto control = [](char c) { return static_cast<unsigned char>(c) < 0x20; };
+  std::size_t end = std::min(text.size(), kShown);
+  end = static_cast<std::size_t>(std::find_if(text.begin(), text.begin() + end, control) -
+                                 text.begin());
+  if (end == text.size()) return "'" + std::string(text) + "'";
+  // Not inside a UTF-8 sequence: back to the start of the character.
+  while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80) --end;
+  const auto lines = std::count(text.begin(), text.end(), '\n') + (text.back() == '\n' ? 0 : 1);
+  return "'" + std::string(text.substr(0, end)) + "...' (" + std::to_string(text.size()) +
+         " bytes" + (lines > 1 ? " on " + std::to_string(lines) + " lines" : std::string()) + ")";
+}
 
 int lineOf(const YAML::Node& node) {
   if (!node.IsDefined()) return 0;
@@ -64,10 +128,13 @@ YAML::Node loadFile(const std::string& path, std::string_view what) {
     throw InputError(path, 0, "",
                      "file not found or not a regular file (expected " + std::string(what) + ")");
   }
+  const std::string bytes = readBytes(path, what);
+  if (const std::string kind = binaryKind(bytes); !kind.empty()) {
+    throw InputError(path, 0, "",
+                     "is " + kind + ", not a YAML text file (expected " + std::string(what) + ")");
+  }
   try {
-    return YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw InputError(path, 0, "", "cannot be read (expected " + std::string(what) + ")");
+    return YAML::Load(bytes);
   } catch (const YAML::ParserException& e) {
     throw InputError(path, e.mark.is_null() ? 0 : e.mark.line + 1, "",
                      "is not valid YAML: " + e.msg);
@@ -140,6 +207,7 @@ MapReader::MapReader(YAML::Node node, std::string file, std::string path)
         node_.IsNull() || !node_.IsDefined() ? "is empty" : "is " + kindName(node_);
     throw InputError(file_, lineOf(node_), "", what + " " + is + ", expected a mapping of keys");
   }
+  refuseRepeatedKeys(node_, file_, path_);
 }
 
 void MapReader::allowOnly(std::initializer_list<std::string_view> allowed) const {

@@ -1,6 +1,7 @@
 // Strict reading of the project's YAML files (target.yaml, camera.yaml, dataset.yaml, the
-// calibration file): unknown keys, wrong types, missing keys and non-finite numbers become
-// pickcell::InputError naming the file, the line and the key path (e.g. "tags[1].pose.x").
+// calibration file, the daemon's configuration): unknown keys, keys given twice, wrong types,
+// missing keys and non-finite numbers become pickcell::InputError naming the file, the line and
+// the key path (e.g. "tags[1].pose.x"). A file that is not text (an image) is named as such.
 #pragma once
 
 #include <initializer_list>
@@ -24,8 +25,13 @@ std::string joinKey(const std::string& prefix, std::string_view key);
 /// A number as short as it can be while reading back exactly (for messages and files).
 std::string numberText(double value);
 
-/// Parses a file. A missing/unreadable file or a syntax error is an InputError; `what` says what
-/// the file should contain, for the message ("the target description").
+/// A value as a message shows it: quoted, on one line and at most about 40 bytes; a longer or
+/// multi-line value is cut and its size given ("'image,x,y,z...' (16384 bytes on 201 lines)").
+std::string shownScalar(std::string_view text);
+
+/// Parses a file. A missing/unreadable file, a binary file (a PNG, JPEG, ... or any with a NUL
+/// byte) or a syntax error is an InputError; `what` says what the file should contain, for the
+/// message ("the target description").
 YAML::Node loadFile(const std::string& path, std::string_view what);
 
 /// Scalar conversions with the checks the project's files need. `key` is the full key path.
@@ -40,7 +46,7 @@ std::vector<double> toNumbers(const YAML::Node& node, const std::string& file,
 /// Reads one YAML mapping, keeping the file name and key path for messages.
 class MapReader {
  public:
-  /// Throws InputError if `node` is not a mapping.
+  /// Throws InputError if `node` is not a mapping or holds a key twice.
   MapReader(YAML::Node node, std::string file, std::string path);
 
   /// Throws InputError for the first key not in `allowed`, listing the allowed keys.

@@ -191,11 +191,11 @@ std::string CameraFrameSource::name() const {
 std::string describeOutcome(const cell::CycleOutcome& outcome,
                             geometry::PoseConvention convention) {
   const cell::CycleResult& r = outcome.result;
-  const auto command = static_cast<cell::Command>(r.command);
-  const bool known = r.command <= static_cast<std::uint16_t>(cell::Command::kClearSamples);
+  const std::optional<cell::Command> command =
+      r.command == 0 ? cell::Command::kNone : cell::knownCommand(r.command);
   std::string line = "request " + std::to_string(r.response_id) + " " +
-                     (known ? std::string(cell::commandName(command))
-                            : "command " + std::to_string(r.command)) +
+                     (command ? std::string(cell::commandName(*command))
+                              : "command " + std::to_string(r.command)) +
                      " job " + std::to_string(r.job) + ": " +
                      std::string(cell::resultCodeName(r.code));
   if (!outcome.published) {
@@ -372,6 +372,7 @@ void CellService::onCycleDone(const cell::CycleOutcome& outcome) {
   // part of it): that is no change from outside, and the file in service may be another one.
   const auto code = outcome.result.code;
   if ((isCommand(outcome, cell::Command::kAccept) ||
+       isCommand(outcome, cell::Command::kAcceptOverride) ||
        isCommand(outcome, cell::Command::kRollback)) &&
       (code == cell::ResultCode::kSuccess || code == cell::ResultCode::kStorageError)) {
     calibration_watch_.watch(activeCalibrationFile());

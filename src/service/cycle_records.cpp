@@ -11,6 +11,7 @@
 #include <exception>
 #include <vector>
 
+#include "io/count_text.hpp"
 #include "io/errors.hpp"
 #include "vision/image_io.hpp"
 
@@ -175,8 +176,9 @@ bool CycleRecords::submit(RecordInput input) {
       const std::size_t queue_limit =
           success ? 2 : std::max<std::size_t>(options_.queue_capacity / 2, 2);
       if (frames_ >= frame_limit || queue_.size() >= queue_limit) {
-        queued.image_note = "not kept: the records writer was behind (" + std::to_string(frames_) +
-                            " images and " + std::to_string(queue_.size()) + " records waiting)";
+        queued.image_note = "not kept: the records writer was behind (" +
+                            io::countText(frames_, "image") + " and " +
+                            io::countText(queue_.size(), "record") + " waiting)";
         images_skipped_.fetch_add(1);
       } else {
         queued.holds_frame = true;

@@ -42,11 +42,11 @@ LogOutput stderrLogOutput() {
 
 CycleLogFields cycleLogFields(const cell::CycleOutcome& outcome) {
   const cell::CycleResult& r = outcome.result;
-  const bool known = r.command <= static_cast<std::uint16_t>(cell::Command::kClearSamples);
+  const std::optional<cell::Command> command =
+      r.command == 0 ? cell::Command::kNone : cell::knownCommand(r.command);
   CycleLogFields fields;
   fields.request_id = r.response_id;
-  fields.command = known ? std::string(cell::commandName(static_cast<cell::Command>(r.command)))
-                         : std::to_string(r.command);
+  fields.command = command ? std::string(cell::commandName(*command)) : std::to_string(r.command);
   fields.job = r.job;
   fields.result = std::string(cell::resultCodeName(r.code));
   fields.cycle_ms = r.cycle_time_ms;

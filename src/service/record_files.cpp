@@ -18,9 +18,13 @@ fs::path recordsDirectory(const std::string& given) {
   const fs::path dir(given);
   if (fs::is_directory(dir / "records", ec)) return dir / "records";
   if (fs::is_directory(dir, ec)) return dir;
+  const char* what = !fs::exists(dir, ec)           ? "does not exist"
+                     : fs::is_regular_file(dir, ec) ? "is a file"
+                                                    : "is not a directory";
   throw InputError(given, 0, "",
-                   "no such directory (expected a state directory holding records/, or a records "
-                   "directory)");
+                   std::string(what) +
+                       ", expected a directory: pickcelld's state directory holding records/, or "
+                       "a records directory");
 }
 
 std::vector<RecordFile> readRecordFiles(const fs::path& dir, std::vector<std::string>& skipped) {

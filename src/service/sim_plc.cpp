@@ -200,7 +200,8 @@ PlcAnswer PlcLink::request(cell::Command command, std::uint16_t job,
                            const std::vector<std::uint16_t>& robot_words) {
   if (!request_id_) request_id_ = read(cell::reg::kRequestId, 1, "request_id")[0];
   PlcAnswer answer;
-  answer.request_id = static_cast<std::uint16_t>(*request_id_ + 1);
+  // 65535 wraps to 1: 0 is never a request.
+  answer.request_id = static_cast<std::uint16_t>(*request_id_ % 0xFFFF + 1);
   std::vector<std::uint16_t> words = {static_cast<std::uint16_t>(command), job};
   words.insert(words.end(), robot_words.begin(), robot_words.end());
   words.push_back(answer.request_id);

@@ -63,7 +63,7 @@ void StatusFeed::onCycleDone(const cell::CycleOutcome& outcome,
   cycle_stats_.record(cell::resultCodeName(r.code),
                       timed ? std::optional<double>(r.cycle_time_ms) : std::nullopt);
   if (r.code != cell::ResultCode::kSuccess) return;
-  if (isCommand(r, cell::Command::kAccept)) {
+  if (isCommand(r, cell::Command::kAccept) || isCommand(r, cell::Command::kAcceptOverride)) {
     setCalibration(in_service, verdictText(verdict_register));
   } else if (isCommand(r, cell::Command::kRollback)) {
     setCalibration(in_service, "");  // the previous one's verdict was not kept

@@ -36,8 +36,8 @@ void validateTarget(const TargetSpec& target) {
   const std::string name(targetTypeName(target.type));
   if (target.type == TargetType::kAprilTag) {
     throw std::invalid_argument(
-        "renderTarget: target type 'apriltag' is not supported; expected circles_asymmetric, "
-        "circles_symmetric, chessboard or charuco");
+        "type apriltag cannot be rendered; pickcell's renderer draws circle grids, chessboards "
+        "and ChArUco boards");
   }
   if (internal::isTextured(target)) internal::validateTexturedTarget(target);
   if (target.rows < 1 || target.cols < 1) {

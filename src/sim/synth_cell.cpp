@@ -17,6 +17,8 @@
 
 #include "geometry/pose_convention.hpp"
 #include "io/atomic_file.hpp"
+#include "io/errors.hpp"
+#include "sim/output_directory.hpp"
 
 namespace pickcell::sim {
 namespace fs = std::filesystem;
@@ -27,6 +29,9 @@ using geometry::Transform;
 using geometry::Vector3;
 
 namespace {
+
+constexpr const char* kTruthHeading =
+    "# Ground truth of a pickcell synthetic cell (pickcell-synth).";
 
 // SplitMix64 finaliser: independent streams (poses, robot noise, outliers, image noise) from one
 // seed, so changing one count does not reshuffle the others.
@@ -261,13 +266,11 @@ std::string mountName(geometry::Mount mount) {
   return mount == geometry::Mount::kEyeInHand ? "eye_in_hand" : "eye_to_hand";
 }
 
-void makeDirectories(const fs::path& path) {
-  std::error_code error;
-  fs::create_directories(path, error);
-  if (error) {
-    throw std::runtime_error("pickcell-synth: cannot create directory " + path.string() + ": " +
-                             error.message());
-  }
+// An earlier pickcell-synth set: its truth.yaml begins with truthYaml()'s first line.
+bool isSyntheticSet(const fs::path& dir) {
+  std::ifstream in(dir / "truth.yaml");
+  std::string first;
+  return std::getline(in, first) && first.rfind(kTruthHeading, 0) == 0;
 }
 
 }  // namespace
@@ -426,7 +429,7 @@ std::string truthYaml(const SyntheticCell& cell) {
   const SceneConfig& c = cell.config;
   const bool eye_to_hand = c.mount == geometry::Mount::kEyeToHand;
   std::ostringstream out;
-  out << "# Ground truth of a pickcell synthetic cell (pickcell-synth). mm and degrees.\n"
+  out << kTruthHeading << " mm and degrees.\n"
       << "mount: " << mountName(c.mount) << "\n"
       << "seed: " << c.seed << "\n"
       << transformYaml(eye_to_hand ? "base_T_camera" : "flange_T_camera", cell.robot_T_camera)
@@ -466,7 +469,11 @@ std::string truthYaml(const SyntheticCell& cell) {
   return out.str();
 }
 
-void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOptions& options) {
+namespace {
+
+// The whole set into `out` (a new, empty directory): the settings files, then the images on
+// `thread_count` workers.
+void writeFiles(const SyntheticCell& cell, const fs::path& out, int thread_count) {
   const SceneConfig& c = cell.config;
   const std::string truth = truthYaml(cell);
   const std::string target = vision::targetYaml(c.target);
@@ -480,7 +487,7 @@ void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOpt
   for (const auto& [name, samples] :
        {std::pair{"calibration", &cell.calibration}, {"validation", &cell.validation}}) {
     const fs::path dir = out / name;
-    makeDirectories(dir / "images");
+    io::createDirectoriesDurably(dir / "images");
     io::writeFileAtomically(dir / "target.yaml", target);
     io::writeFileAtomically(dir / "camera.yaml", cameraYaml(c.nominal_camera, ""));
     io::writeFileAtomically(dir / "dataset.yaml", dataset);
@@ -495,7 +502,7 @@ void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOpt
   const CellRenderer renderer(cell);
   const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
   const auto workers = std::min<std::size_t>(
-      jobs.size(), options.threads > 0 ? static_cast<std::size_t>(options.threads) : hardware);
+      jobs.size(), thread_count > 0 ? static_cast<std::size_t>(thread_count) : hardware);
   std::atomic<std::size_t> next{0};
   std::mutex failure_mutex;
   std::exception_ptr failure;
@@ -507,7 +514,7 @@ void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOpt
         const cv::Mat image = renderer.render(*jobs[i].sample);
         std::vector<unsigned char> png;
         if (!cv::imencode(".png", image, png)) {
-          throw std::runtime_error("pickcell-synth: cannot encode " + jobs[i].path.string());
+          throw InputError(jobs[i].path.string(), 0, "", "cannot be encoded as PNG");
         }
         io::writeFileAtomically(
             jobs[i].path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
@@ -524,6 +531,23 @@ void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOpt
   work();
   for (auto& t : threads) t.join();
   if (failure) std::rethrow_exception(failure);
+}
+
+}  // namespace
+
+void checkDatasetOutput(const fs::path& out, bool replace) {
+  checkOutputDirectory(out, replace, "replace it as a whole");
+  std::error_code ec;
+  if (replace && fs::is_directory(out, ec) && !fs::is_empty(out, ec) && !isSyntheticSet(out)) {
+    throw InputError(out.string(), 0, "",
+                     "holds files, but no truth.yaml of pickcell-synth: --force replaces only an "
+                     "earlier set; give a new or empty directory");
+  }
+}
+
+void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOptions& options) {
+  checkDatasetOutput(out, options.replace);
+  replaceDirectory(out, [&](const fs::path& dir) { writeFiles(cell, dir, options.threads); });
 }
 
 }  // namespace pickcell::sim

@@ -131,13 +131,21 @@ std::vector<vision::Detection> renderAndDetect(const CellRenderer& renderer,
                                                double* detect_seconds = nullptr);
 
 struct WriteOptions {
-  int threads = 0;  ///< image workers; 0: hardware concurrency
+  int threads = 0;       ///< image workers; 0: hardware concurrency
+  bool replace = false;  ///< OUT may hold an earlier set (truth.yaml of pickcell-synth): replace it
 };
+
+/// Throws pickcell::InputError naming `out` unless writeDataset() may write there: `out` is new
+/// or an empty directory, or, with `replace`, a directory holding an earlier set (its truth.yaml
+/// written by truthYaml()). Other files are never replaced.
+void checkDatasetOutput(const std::filesystem::path& out, bool replace);
 
 /// Writes OUT/calibration/ and OUT/validation/ (each: target.yaml, camera.yaml with the NOMINAL
 /// intrinsics and calibrated: false, dataset.yaml, poses.csv, images/NNNN.png, truth.yaml) and
-/// OUT/truth.yaml. Every file is written to a temporary name and renamed. Throws
-/// std::runtime_error naming the file when writing fails.
+/// OUT/truth.yaml. The set is built in a temporary directory beside OUT and put in OUT's place in
+/// one rename (sim/output_directory.hpp): nothing of an earlier set stays, and a reader never sees
+/// a mix. Checks OUT with checkDatasetOutput() first. Throws pickcell::InputError naming the file
+/// or directory when writing fails.
 void writeDataset(const SyntheticCell& cell, const std::filesystem::path& out,
                   const WriteOptions& options = {});
 

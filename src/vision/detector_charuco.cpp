@@ -14,6 +14,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "io/count_text.hpp"
 #include "vision/detector_internal.hpp"
 
 namespace pickcell::vision::internal {
@@ -200,10 +201,6 @@ Corners refineCorners(const cv::Mat& image, const Corners& in, const TargetSpec&
   return out;
 }
 
-std::string countText(std::size_t n, const char* what) {
-  return std::to_string(n) + " " + what + (n == 1 ? "" : "s");
-}
-
 // Corners interpolated from `markers` (sub-pixel), checked; the detection or why there is none.
 Detection cornersFromMarkers(const cv::Mat& image, const Markers& markers,
                              const cv::Ptr<cv::aruco::CharucoBoard>& board,
@@ -230,9 +227,9 @@ Detection cornersFromMarkers(const cv::Mat& image, const Markers& markers,
   int dropped = 0;
   const Corners corners =
       consistentCorners(refineCorners(image, raw, target, &dropped), target, &dropped);
-  const std::string counts = countText(corners.ids.size(), "ChArUco corner") + " from " +
-                             countText(markers.ids.size(), "marker") + " (" + target.dictionary +
-                             ")";
+  const std::string counts = io::countText(corners.ids.size(), "ChArUco corner") + " from " +
+                             io::countText(markers.ids.size(), "marker") + " (" +
+                             target.dictionary + ")";
   if (static_cast<int>(corners.ids.size()) < kMinCorners) {
     d.failure = "target not found: " + counts + ", expected at least " +
                 std::to_string(kMinCorners) + " corners";

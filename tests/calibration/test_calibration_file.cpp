@@ -1,5 +1,5 @@
-// The calibration file: write/read round trip, atomic replacement, strict reading, and the JSON
-// form of the same document.
+// The calibration file: write/read round trip (also of the per-axis sigmas), atomic replacement,
+// strict reading, and the JSON form of the same document.
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -10,7 +10,10 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Core>
+
 #include "calibration/calibration_file.hpp"
+#include "calibration/covariance.hpp"
 #include "io/atomic_file.hpp"
 #include "calibration/report.hpp"
 #include "geometry/pose_convention.hpp"
@@ -117,6 +120,69 @@ TEST(CalibrationFile, RoundTripIsExact) {
   EXPECT_EQ(files, 1);
 }
 
+// A solve's covariance of robot_T_camera with correlations and unround sigmas (mm, rad).
+LabelledCovariance solvedCovariance(Mount mount) {
+  Eigen::Matrix<double, 6, 6> a = Eigen::Matrix<double, 6, 6>::Identity();
+  a.diagonal() << 0.021, 0.0537, 0.0313, 1.7e-5, 4.3e-5, 2.9e-5;
+  a(2, 0) = 0.011;
+  a(4, 1) = 2e-5;
+  const PoseCovariance covariance = a * a.transpose();
+  const bool eye_to_hand = mount == Mount::kEyeToHand;
+  return labelCovariance(covariance, eye_to_hand ? "base_T_camera" : "flange_T_camera",
+                         eye_to_hand ? "base" : "flange");
+}
+
+// The per-axis sigmas of the solve are kept: read back they equal the covariance's, exactly, and
+// a record read from a file is written again with them.
+TEST(CalibrationFile, PerAxisSigmasRoundTrip) {
+  TempDir dir;
+  for (Mount mount : {Mount::kEyeToHand, Mount::kEyeInHand}) {
+    CalibrationRecord r = sampleRecord(mount);
+    r.camera_covariance = solvedCovariance(mount);
+    ASSERT_TRUE(r.camera_covariance.available);
+    const fs::path file = dir.path() / "calibration.yaml";
+    writeCalibrationFile(file, r);
+    const CalibrationRecord b = readCalibrationFile(file);
+    EXPECT_FALSE(b.camera_covariance.available);
+    ASSERT_TRUE(b.camera_axis_sigma.has_value());
+    for (int k = 0; k < 6; ++k) {
+      EXPECT_EQ((*b.camera_axis_sigma)(k), r.camera_covariance.sigma(k)) << k;
+    }
+    EXPECT_EQ(b.camera_sigma_mm, 0.3);  // the totals stay as they were
+    EXPECT_EQ(b.camera_sigma_deg, 0.01);
+    const std::string text = readText(file);
+    EXPECT_NE(
+        text.find("\nuncertainty:\n  camera_mm: 0.3\n  camera_deg: 0.01\n  camera_axes_mm: ["),
+        std::string::npos)
+        << text;
+    EXPECT_NE(text.find("\n  camera_axes_deg: ["), std::string::npos) << text;
+    // calibrate --json has the same document.
+    const YAML::Node json = YAML::Load(report::toJson(report::calibrationDocument(r)));
+    ASSERT_EQ(json["uncertainty"]["camera_axes_deg"].size(), 3u);
+    EXPECT_EQ(json["uncertainty"]["camera_axes_deg"][1].as<double>(), r.camera_covariance.sigma(4));
+    // Read back and written again: the same uncertainty block (the transforms may move in the
+    // last bit, re-orthonormalised on reading).
+    const fs::path again = dir.path() / "again.yaml";
+    writeCalibrationFile(again, b);
+    const auto block = [](const std::string& t) {
+      const std::size_t from = t.find("\nuncertainty:");
+      return t.substr(from, t.find("\nsolver:") - from);
+    };
+    EXPECT_EQ(block(readText(again)), block(text));
+    EXPECT_NE(block(text).find("camera_axes_deg"), std::string::npos);
+  }
+}
+
+// Without a covariance (the solve could not compute one) the keys are left out, and a file
+// without them reads as not known.
+TEST(CalibrationFile, NoCovarianceNoPerAxisSigmas) {
+  TempDir dir;
+  const fs::path file = dir.path() / "calibration.yaml";
+  writeCalibrationFile(file, sampleRecord(Mount::kEyeToHand));
+  EXPECT_EQ(readText(file).find("camera_axes"), std::string::npos);
+  EXPECT_FALSE(readCalibrationFile(file).camera_axis_sigma.has_value());
+}
+
 TEST(CalibrationFile, FailedWriteLeavesNothingAndKeepsTheOldFile) {
   TempDir dir;
   EXPECT_THROW(
@@ -174,6 +240,48 @@ TEST(CalibrationFile, MinimalHandWrittenFileReads) {
   EXPECT_NEAR(r.robot_T_camera.translation().x(), 1000, 1e-12);
   EXPECT_NEAR(r.robot_T_camera.linear()(2, 2), -1, 1e-12);
   EXPECT_TRUE(r.samples.empty());
+}
+
+// Files written before the per-axis sigmas (uncertainty with the totals only) and the shipped
+// simulated cell's calibration still load.
+TEST(CalibrationFile, FilesWithoutPerAxisSigmasLoad) {
+  TempDir dir;
+  const fs::path file = dir.path() / "c.yaml";
+  std::ofstream(file) << "format: pickcell-calibration-1\nmount: eye_to_hand\n"
+                      << "base_T_camera: " << kIdentity << "\nflange_T_target: " << kIdentity
+                      << "\n"
+                      << kCamera << "uncertainty:\n  camera_mm: 0.085\n  camera_deg: 0.004\n";
+  const CalibrationRecord r = readCalibrationFile(file);
+  EXPECT_EQ(r.camera_sigma_mm, 0.085);
+  EXPECT_EQ(r.camera_sigma_deg, 0.004);
+  EXPECT_FALSE(r.camera_axis_sigma.has_value());
+  const CalibrationRecord shipped =
+      readCalibrationFile(fs::path(PICKCELL_SOURCE_DIR) / "config/sim-calibration.yaml");
+  EXPECT_EQ(shipped.mount, Mount::kEyeToHand);
+}
+
+TEST(CalibrationFile, BadPerAxisSigmasNameTheirKey) {
+  const std::string head =
+      "format: pickcell-calibration-1\nmount: eye_to_hand\nbase_T_camera: " + kIdentity +
+      "\nflange_T_target: " + kIdentity + "\n" + kCamera +
+      "uncertainty:\n  camera_mm: 0.1\n  camera_deg: 0.01\n";
+  const std::string deg = "  camera_axes_deg: [0.001, 0.002, 0.003]\n";
+  expectReadError(head + "  camera_axes_mm: [0.02, 0.05]\n" + deg, 9, "uncertainty.camera_axes_mm",
+                  "has 2 entries, expected a list of 3 numbers");
+  expectReadError(head + "  camera_axes_mm: [0.02, 0.05, 0.03, 0]\n" + deg, 9,
+                  "uncertainty.camera_axes_mm", "has 4 entries");
+  expectReadError(head + "  camera_axes_mm: [0.02, -0.05, 0.03]\n" + deg, 9,
+                  "uncertainty.camera_axes_mm", "negative");
+  expectReadError(head + "  camera_axes_mm: 0.05\n" + deg, 9, "uncertainty.camera_axes_mm",
+                  "expected a list of 3 numbers");
+  expectReadError(head + "  camera_axes_mm: [0.02, 0.05, 0.03]\n  camera_axes_deg: [0, -1e-3, 0]\n",
+                  10, "uncertainty.camera_axes_deg", "negative");
+  // One without the other is an edit gone half way.
+  expectReadError(head + deg, -1, "uncertainty.camera_axes_mm", "come together");
+  expectReadError(head + "  camera_axes_mm: [0.02, 0.05, 0.03]\n", -1,
+                  "uncertainty.camera_axes_deg", "come together");
+  expectReadError(head + "  camera_axes: [0.02, 0.05, 0.03]\n", 9, "uncertainty.camera_axes",
+                  "not a known key");
 }
 
 TEST(CalibrationFile, StrictReading) {

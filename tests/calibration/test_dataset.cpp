@@ -272,7 +272,7 @@ TEST(PosesCsv, NonFiniteAndAbsurdValuesAreRefusedAtTheirColumn) {
   expectCsvError("image,x,y,z,rx,ry,rz\na.png,0.5,0,0.3,0,100,0\n", PoseConvention::kXyzMRotvecRad,
                  2, "ry", "is '100', expected |ry| <= 12.566 rad");
   expectCsvError("image,x,y,z,rx,ry,rz\na.png,0.5,0,3000,0,0,0\n", PoseConvention::kXyzMRotvecRad,
-                 2, "z", "expected |z| <= 1000 m (1 km; values in mm need an mm pose_format");
+                 2, "z", "expected |z| <= 1000 m (1 km; for values in mm, divide them by 1000");
   expectCsvError("image,tx,ty,tz,tux,tuy,tuz\na,0.5,0,0.3,0,0,-1e10\n", PoseConvention::kXyzMThetau,
                  2, "tuz", "expected |tuz| <= 12.566 rad");
   expectCsvError("image,x,y,z,qw,qx,qy,qz\na,500,0,300,1,5,0,0\n", PoseConvention::kXyzMmQuatWxyz,
@@ -430,7 +430,7 @@ TEST(Dataset, DefaultsWithoutOptionalFiles) {
 
 TEST(Dataset, RejectsBadFiles) {
   TempDir dir;
-  expectInputError([&] { loadDataset(dir.path() / "nope"); }, "nope", 0, "", "is not a directory");
+  expectInputError([&] { loadDataset(dir.path() / "nope"); }, "nope", 0, "", "does not exist, expected a dataset directory");
   expectInputError([&] { loadDataset(dir.path()); }, "target.yaml", 0, "", "not found");
   dir.write("target.yaml", kTarget);
   expectInputError([&] { loadDataset(dir.path()); }, "poses.csv", 0, "", "not found");

@@ -1,13 +1,15 @@
 // The detections file: FNV-1a's published values, an exact round trip, reuse by content in
 // detectAll() on rendered images (all reused, one changed image detected again, a changed target
-// detected again), and files that must never be trusted.
+// detected again with a note, not a warning), and files that must never be trusted.
 #include <gtest/gtest.h>
 
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -106,7 +108,7 @@ TEST_F(DetectionCacheTest, AnotherTargetOrDetectorStartsAfresh) {
   std::string note, warning;
   EXPECT_TRUE(readDetectionCache(file, other_target, d.target.pointCount(), &note, &warning)
                   .images.empty());
-  EXPECT_NE(note.find("another target.yaml"), std::string::npos) << note;
+  EXPECT_EQ(note, "target.yaml changed since " + file.string() + " was written: detecting afresh");
   EXPECT_EQ(warning, "");
   vision::DetectorOptions options;
   options.pyramid_levels = 0;
@@ -114,7 +116,46 @@ TEST_F(DetectionCacheTest, AnotherTargetOrDetectorStartsAfresh) {
   EXPECT_TRUE(readDetectionCache(file, detectionKey(d, options), d.target.pointCount(), &note,
                                  &warning)
                   .images.empty());
-  EXPECT_NE(note.find("another detector"), std::string::npos) << note;
+  EXPECT_EQ(note, "the detector (its settings or the pickcell build) changed since " +
+                      file.string() + " was written: detecting afresh");
+}
+
+// An edited target.yaml (fewer rows: the file's entries name points the target no longer has)
+// and a file from before the target was recorded are notes, not the damaged-file warning.
+TEST_F(DetectionCacheTest, AnEditedTargetOrAnOldFileIsANoteNotAWarning) {
+  TempDir copy;
+  fs::copy(set(), copy.path() / "set", fs::copy_options::recursive);
+  const Dataset before = loadDataset(copy.path() / "set");
+  DetectionCache cache{key(before), {}};
+  detectAll(before, std::nullopt, "", nullptr, 1, &cache);
+  const fs::path file = copy.path() / "calibration.detections.json";
+  writeDetectionCache(file, cache);
+
+  const fs::path target = copy.path() / "set" / "target.yaml";
+  std::ostringstream read;
+  read << std::ifstream(target).rdbuf();
+  std::string text = read.str();
+  ASSERT_NE(text.find("rows: 9"), std::string::npos) << text;
+  text.replace(text.find("rows: 9"), 7, "rows: 5");
+  std::ofstream(target, std::ios::binary) << text;
+  const Dataset after = loadDataset(copy.path() / "set");
+  ASSERT_LT(after.target.pointCount(), before.target.pointCount());
+  std::string note, warning;
+  EXPECT_TRUE(readDetectionCache(file, key(after), after.target.pointCount(), &note, &warning)
+                  .images.empty());
+  EXPECT_EQ(warning, "");
+  EXPECT_EQ(note, "target.yaml changed since " + file.string() + " was written: detecting afresh");
+
+  nlohmann::json old = nlohmann::json::parse(detectionCacheJson(cache));
+  ASSERT_EQ(old.erase("target_hash"), 1u);
+  std::ofstream(file, std::ios::binary) << old.dump();
+  note.clear();
+  EXPECT_TRUE(readDetectionCache(file, key(before), before.target.pointCount(), &note, &warning)
+                  .images.empty());
+  EXPECT_EQ(warning, "");
+  EXPECT_EQ(note, file.string() +
+                      " does not say which target.yaml it was made for (an older pickcell wrote "
+                      "it): detecting afresh");
 }
 
 TEST_F(DetectionCacheTest, CorruptFilesAreIgnoredWithAWarning) {

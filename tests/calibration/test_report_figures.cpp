@@ -12,6 +12,7 @@
 #include "calibration/calibration_file.hpp"
 #include "calibration/report_figures.hpp"
 #include "calibration/report_html.hpp"
+#include "calibration/report_svg.hpp"
 #include "io/errors.hpp"
 #include "sim/synth_cell.hpp"
 #include "support/temp_dir.hpp"
@@ -168,10 +169,19 @@ TEST(ReportHtml, WritesTheWholeDirectoryAndReplacesOnlyAReport) {
     EXPECT_NE(html.find(std::string("id=\"") + id + "\""), std::string::npos) << id;
   }
   EXPECT_EQ(html.find("http"), std::string::npos);  // nothing from outside (no xmlns in HTML)
+  int inlier_overlays = 0;
   for (int k = 1; k <= figures::kWorstSamples; ++k) {
     const cv::Mat png = cv::imread((dir / ("worst-" + std::to_string(k) + ".png")).string());
-    EXPECT_EQ(png.cols, 640) << k;
+    ASSERT_EQ(png.cols, 640) << k;
+    // The band's corner (BGR): red only under an outlier, green under an inlier.
+    const cv::Vec3b band = png.at<cv::Vec3b>(png.rows - 1, 0);
+    const figures::WorstSample& worst = data.worst[static_cast<std::size_t>(k - 1)];
+    const bool outlier = worst.outlier;
+    EXPECT_EQ(outlier, s.solve.result.samples[static_cast<std::size_t>(worst.sample)].outlier);
+    EXPECT_EQ(band[2] > band[1], outlier) << k << ": band " << band;
+    inlier_overlays += outlier ? 0 : 1;
   }
+  EXPECT_EQ(inlier_overlays, figures::kWorstSamples - static_cast<int>(s.planted.size()));
   // Again over it: replaced whole, no temporary left beside it.
   report_html::writeReport(dir, data);
   int entries = 0;
@@ -182,6 +192,24 @@ TEST(ReportHtml, WritesTheWholeDirectoryAndReplacesOnlyAReport) {
   EXPECT_THROW(report_html::writeReport(out / "other", data), InputError);
   EXPECT_TRUE(fs::exists(out / "other" / "notes.txt"));
   EXPECT_THROW(report_html::checkReportTarget(out / "missing" / "report"), InputError);
+}
+
+TEST(ReportSvg, ThinnedResidualsSayHowManyAreDrawn) {
+  figures::ReportData data;
+  data.image_width = 640;
+  data.image_height = 480;
+  data.residual_scale = 100;
+  data.residuals.resize(6000);  // kMaxArrows: all drawn
+  EXPECT_EQ(report_svg::residuals(data).find("one point in"), std::string::npos);
+  EXPECT_EQ(countOf(report_svg::residuals(data), "class=\"arrow\""), 6000u);
+  data.residuals.resize(6001);  // beyond kMaxArrows (6000): every second one
+  std::string svg = report_svg::residuals(data);
+  EXPECT_NE(svg.find("; one point in 2 drawn (3001 of 6001)"), std::string::npos) << svg;
+  data.residuals.resize(12001);
+  svg = report_svg::residuals(data);
+  EXPECT_NE(svg.find("; one point in 3 drawn (4001 of 12001)"), std::string::npos);
+  EXPECT_EQ(svg.find("th point"), std::string::npos);
+  EXPECT_EQ(countOf(svg, "class=\"arrow\""), 4001u);
 }
 
 TEST(CalibrationFileProvenance, RoundTripsAndOldFilesLoadWithoutIt) {

@@ -49,7 +49,9 @@ TEST(RegisterBank, StartsBootingWithNoResult) {
   EXPECT_EQ(plcReadOne(bank, reg::kMapVersion), kRegisterMapVersion);
   EXPECT_EQ(plcReadOne(bank, reg::kState), 0);
   EXPECT_EQ(plcReadOne(bank, reg::kResultCode), 0xFFFF);
-  EXPECT_NE(plcReadOne(bank, reg::kResponseId), plcReadOne(bank, reg::kRequestId));
+  // Both 0, which is never a request's id: no PLC waits for it, so nothing looks answered.
+  EXPECT_EQ(plcReadOne(bank, reg::kResponseId), kNoRequest);
+  EXPECT_EQ(plcReadOne(bank, reg::kRequestId), kNoRequest);
   EXPECT_EQ(plcReadOne(bank, reg::kHeartbeatPeriodMs), 100);
   bank.tickHeartbeat();
   bank.tickHeartbeat();
@@ -149,6 +151,7 @@ TEST(RegisterBank, RotationVectorPoseInMetresAndScaledMicrometres) {
   RegisterBank bank(o);
   const std::array<double, 6> values{0.4125, -0.1202, 0.301, 0.1, -2.9, 0.2};
   plcWritePose(bank, values);
+  plcWriteOne(bank, reg::kRequestId, 1);
   const auto request = bank.readRequest();
   ASSERT_TRUE(request.base_T_flange);
   const auto expected = geometry::fromValues(PoseConvention::kXyzMRotvecRad, values);
@@ -158,6 +161,7 @@ TEST(RegisterBank, RotationVectorPoseInMetresAndScaledMicrometres) {
 TEST(RegisterBank, NonFinitePoseIsReportedAsNoPose) {
   RegisterBank bank;
   plcWritePose(bank, {1, 2, 3, std::nan(""), 0, 0});
+  plcWriteOne(bank, reg::kRequestId, 1);
   EXPECT_FALSE(bank.readRequest().base_T_flange);
 }
 
@@ -259,6 +263,93 @@ TEST(RegisterBank, ReusedRequestIdIsANewRequestAndStaysDistinguishable) {
   plcWriteOne(bank, reg::kRequestId, 5);
   EXPECT_NE(plcReadOne(bank, reg::kResponseId), 5);
   EXPECT_EQ(plcReadOne(bank, reg::kResultCode), 0xFFFF);
+}
+
+// What a request block write of one client looks like: command, job, pose and id in one FC16.
+void plcWriteRequest(RegisterBank& bank, std::uint16_t command, std::uint16_t job,
+                     std::uint16_t id) {
+  std::array<std::uint16_t, reg::kRequestEnd - reg::kRequestBase> words{};
+  words[0] = command;
+  words[1] = job;
+  words.back() = id;
+  ASSERT_EQ(bank.plcWrite(reg::kRequestBase, words), ModbusException::kNone);
+}
+
+CycleResult answerTo(const PlcRequest& request, ResultCode code) {
+  CycleResult result;
+  result.response_id = request.request_id;
+  result.generation = request.generation;
+  result.command = request.command;
+  result.job = request.job;
+  result.code = code;
+  return result;
+}
+
+TEST(RegisterBank, TheRequestIsTheBlockAsItWasWhenItsIdWasWritten) {
+  RegisterBank bank;
+  bank.publishState(CellState::kReady);
+  // Client A starts request 7 for job 1; client B then writes job 2 with the same id before the
+  // cell has woken up. The id did not change, so B started nothing, and A's request stays job 1.
+  plcWriteRequest(bank, 1, 1, 7);
+  plcWriteRequest(bank, 1, 2, 7);
+  plcWriteOne(bank, reg::kCommand, 99);  // and a stray command write afterwards
+  const PlcRequest request = bank.readRequest();
+  EXPECT_EQ(request.request_id, 7);
+  EXPECT_EQ(request.job, 1);
+  EXPECT_EQ(request.command, 1);
+  EXPECT_EQ(bank.requestGeneration(), 1u);
+  ASSERT_TRUE(bank.beginRequest(request));
+  ASSERT_EQ(bank.publishResult(answerTo(request, ResultCode::kSuccess)),
+            PublishOutcome::kPublished);
+  EXPECT_EQ(plcReadOne(bank, reg::kResultJob), 1);
+  EXPECT_EQ(plcReadOne(bank, reg::kResultCommand), 1);
+  // The registers themselves show the last writes (they are the PLC's).
+  EXPECT_EQ(plcReadOne(bank, reg::kJob), 2);
+}
+
+TEST(RegisterBank, RequestIdZeroStartsNothingAndCancelsNothing) {
+  RegisterBank bank;
+  bank.publishState(CellState::kReady);
+  EXPECT_EQ(plcReadOne(bank, reg::kResponseId), kNoRequest);  // no answer yet
+  EXPECT_EQ(plcReadOne(bank, reg::kActiveRequestId), kNoRequest);
+  // A pulse-style trigger: 1, back to 0 while the cycle runs, then 1 again after the answer.
+  plcWriteRequest(bank, 1, 3, 1);
+  const PlcRequest first = bank.readRequest();
+  ASSERT_TRUE(bank.beginRequest(first));
+  plcWriteOne(bank, reg::kRequestId, 0);
+  EXPECT_EQ(bank.requestGeneration(), first.generation);
+  EXPECT_EQ(bank.readRequest().request_id, 1);
+  ASSERT_EQ(bank.publishResult(answerTo(first, ResultCode::kTargetNotFound)),
+            PublishOutcome::kPublished);
+  EXPECT_EQ(plcReadOne(bank, reg::kResponseId), 1);
+  EXPECT_EQ(plcReadOne(bank, reg::kResultCode), 4);
+  // Reset after the answer: the answer stays readable, no second request starts.
+  plcWriteOne(bank, reg::kRequestId, 0);
+  EXPECT_EQ(bank.requestGeneration(), first.generation);
+  EXPECT_EQ(plcReadOne(bank, reg::kResultCode), 4);
+  // The same trigger value again is a new request, and the old answer is not mistaken for it.
+  plcWriteOne(bank, reg::kRequestId, 1);
+  EXPECT_EQ(bank.requestGeneration(), first.generation + 1);
+  EXPECT_NE(plcReadOne(bank, reg::kResponseId), 1);
+  EXPECT_EQ(plcReadOne(bank, reg::kResultCode), 0xFFFF);
+  // An answer can never be published for id 0.
+  PlcRequest zero = bank.readRequest();
+  zero.request_id = kNoRequest;
+  EXPECT_EQ(bank.publishResult(answerTo(zero, ResultCode::kSuccess)), PublishOutcome::kStale);
+}
+
+TEST(RegisterBank, EveryAnswerShowsItsRequestAsTheActiveOne) {
+  RegisterBank bank;
+  bank.publishState(CellState::kFault, ResultCode::kCameraFault);
+  for (std::uint16_t id = 1; id <= 3; ++id) {
+    plcWriteRequest(bank, 1, 1, id);
+    // In camera fault the cell answers at once, without beginning a cycle.
+    ASSERT_EQ(bank.publishResult(answerTo(bank.readRequest(), ResultCode::kCameraFault),
+                                 CellState::kFault),
+              PublishOutcome::kPublished);
+    EXPECT_EQ(plcReadOne(bank, reg::kActiveRequestId), id);
+    EXPECT_EQ(plcReadOne(bank, reg::kResponseId), id);
+  }
 }
 
 TEST(RegisterBank, UnencodableSetpointIsNeverPublishedAsSuccess) {

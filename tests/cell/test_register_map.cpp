@@ -176,5 +176,51 @@ TEST(RegisterMap, ResultCodesAreUniqueAndDescribed) {
   EXPECT_NE(out.str().find("\n0,success,"), std::string::npos);
 }
 
+// Map version 3: accept_override is command 9 and the only override; accept and job say so.
+TEST(RegisterMap, Version3HasAcceptOverrideAndJobOverridesNothing) {
+  EXPECT_EQ(kRegisterMapVersion, 3);
+  EXPECT_EQ(static_cast<int>(Command::kAcceptOverride), 9);
+  EXPECT_EQ(commandName(Command::kAcceptOverride), "accept_override");
+  EXPECT_EQ(allCommands().back(), Command::kAcceptOverride);
+  EXPECT_EQ(knownCommand(9), Command::kAcceptOverride);
+  EXPECT_EQ(knownCommand(4), Command::kAccept);
+  EXPECT_FALSE(knownCommand(0).has_value());
+  EXPECT_FALSE(knownCommand(10).has_value());
+  std::ostringstream codes;
+  writeCommandCodes(codes, RegisterFormat::kMarkdown);
+  EXPECT_NE(codes.str().find("| 9 | accept_override | Accept even though calib_verdict is not ok"),
+            std::string::npos)
+      << codes.str();
+  EXPECT_EQ(codes.str().find("job = 1"), std::string::npos) << codes.str();
+  const auto map = registerMap({});
+  EXPECT_NE(find(map, "map_version").description.find("(3)"), std::string::npos);
+  EXPECT_EQ(find(map, "job").description.find("accept"), std::string::npos);
+  EXPECT_NE(find(map, "command").description.find("2 to 9"), std::string::npos);
+  EXPECT_EQ(resultCodeDescription(ResultCode::kVerdictNotOk).find("job"), std::string::npos);
+  EXPECT_NE(resultCodeDescription(ResultCode::kVerdictNotOk).find("accept_override"),
+            std::string::npos);
+}
+
+// fault_code gives a reason in fault only: booting has none (the controller publishes 0).
+TEST(RegisterMap, FaultCodeIsDescribedAsZeroWhileBooting) {
+  const std::string& text = find(registerMap({}), "fault_code").description;
+  EXPECT_EQ(text.find("fault or booting"), std::string::npos) << text;
+  EXPECT_NE(text.find("also while booting"), std::string::npos) << text;
+}
+
+// check_error_* have a defined "no value" that no distance or angle can be.
+TEST(RegisterMap, ChecksAndSolveResultsSayWhatTheyReadWithoutAValue) {
+  EXPECT_LT(kNoCheckValue, 0.0);
+  const auto map = registerMap({});
+  for (const char* name : {"check_error_mm", "check_error_deg"}) {
+    EXPECT_NE(find(map, name).description.find("-1 when the last check_pose failed"),
+              std::string::npos)
+        << name;
+  }
+  EXPECT_NE(find(map, "drift_warning").description.find("0 after a check_pose that failed"),
+            std::string::npos);
+  EXPECT_NE(find(map, "calib_verdict").description.find("or one is running"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace pickcell::cell

@@ -124,6 +124,49 @@ TEST(StateStore, RollbackWithoutAPreviousThrowsAndChangesNothing) {
   EXPECT_FALSE(store.hasPrevious());
 }
 
+// The configuration's calibration in service at the first accept is kept (a marked copy), so that
+// rollback returns to it; while the copy is active, the configuration's file is in service.
+TEST(StateStore, TheConfigurationsCalibrationIsKeptForRollback) {
+  TempDir dir;
+  const fs::path configured = dir / "etc/calibration.yaml";
+  fs::create_directories(configured.parent_path());
+  calibration::writeCalibrationFile(configured, record(480));
+  const std::string configured_bytes = readFile(configured);
+  StateStore store(dir / "state");
+  EXPECT_FALSE(StateStore::keptConfiguration(store.previousFile()).has_value());  // none yet
+  EXPECT_EQ(store.accept(record(500), configured), "");
+  ASSERT_TRUE(store.hasPrevious());
+  EXPECT_EQ(StateStore::keptConfiguration(store.previousFile()), configured);
+  const std::string kept = readFile(store.previousFile());
+  EXPECT_EQ(kept.substr(kept.size() - configured_bytes.size()), configured_bytes);
+  EXPECT_NEAR(cameraX(calibration::readCalibrationFile(store.previousFile())), 480, 1e-9);
+  EXPECT_FALSE(StateStore::keptConfiguration(store.activeFile()).has_value());
+
+  EXPECT_NEAR(cameraX(store.rollback()), 480, 1e-9);
+  EXPECT_EQ(readFile(store.activeFile()), kept);
+  EXPECT_FALSE(store.readActive().has_value()) << "the configuration's file is in service";
+  // An accept now keeps the copy again (it is what is in service), not the file as it is now.
+  calibration::writeCalibrationFile(configured, record(490));
+  EXPECT_EQ(store.accept(record(510), configured), "");
+  EXPECT_EQ(readFile(store.previousFile()), kept);
+  EXPECT_NEAR(cameraX(*store.readActive()), 510, 1e-9);
+}
+
+TEST(StateStore, AcceptWithNothingToKeepLeavesNoPrevious) {
+  TempDir dir;
+  StateStore store(dir.path());
+  // A previous file left over (its active one removed by hand) was not in service.
+  calibration::writeCalibrationFile(store.previousFile(), record(470));
+  EXPECT_EQ(store.accept(record(500)), "");
+  EXPECT_FALSE(store.hasPrevious());
+  // The configuration's file cannot be read: accepted, without a previous, and said why.
+  fs::remove(store.activeFile());
+  const std::string problem = store.accept(record(510), dir / "missing.yaml");
+  EXPECT_NE(problem.find("missing.yaml"), std::string::npos) << problem;
+  EXPECT_FALSE(store.hasPrevious());
+  EXPECT_NEAR(cameraX(*store.readActive()), 510, 1e-9);
+}
+
 TEST(StateStore, AnEyeInHandActiveFileIsRefusedNamingMount) {
   TempDir dir;
   StateStore store(dir.path());
@@ -199,9 +242,16 @@ TEST(StateStore, CellCalibrationCarriesTheTransformsAndTheSigmas) {
   EXPECT_TRUE(c.flange_T_target->isApprox(r.robot_T_target, 1e-15));
   EXPECT_EQ(c.camera.fx, r.camera.fx);
   EXPECT_EQ(c.file, "/state/calibration.yaml");
-  // Read from a file: the sqrt(trace) sigmas.
-  EXPECT_DOUBLE_EQ(c.sigma_mm, 0.08);
-  EXPECT_DOUBLE_EQ(c.sigma_deg, 0.004);
+  // Without per-axis sigmas: not known. sqrt(trace) (uncertainty.camera_mm) is not the largest
+  // per-axis sigma that calib_sigma_* and the status page give.
+  EXPECT_EQ(c.sigma_mm, 0.0);
+  EXPECT_EQ(c.sigma_deg, 0.0);
+  // Read from a file with uncertainty.camera_axes_*: their largest (mm, deg).
+  r.camera_axis_sigma = Eigen::Matrix<double, 6, 1>();
+  *r.camera_axis_sigma << 0.04, 0.01, 0.07, 0.002, 0.006, 0.001;
+  const CellCalibration from_file = cellCalibration(r, "x");
+  EXPECT_EQ(from_file.sigma_mm, 0.07);
+  EXPECT_EQ(from_file.sigma_deg, 0.006);
   // Right after a solve: the largest per-axis sigma.
   r.camera_covariance.available = true;
   r.camera_covariance.sigma << 0.02, 0.05, 0.03, 0.001, 0.003, 0.002;
@@ -217,6 +267,40 @@ TEST(StateStore, CellCalibrationCarriesTheTransformsAndTheSigmas) {
     EXPECT_EQ(e.key(), "mount");
     EXPECT_EQ(e.file(), "/state/calibration.yaml");
   }
+}
+
+// A record right after a solve: per-axis sigmas (tx, ty, tz mm; rx, ry, rz deg) whose maxima
+// are on different axes than their sqrt(trace) totals would suggest.
+calibration::CalibrationRecord solvedRecord(double x_mm, double scale) {
+  calibration::CalibrationRecord r = record(x_mm);
+  r.camera_covariance.available = true;
+  r.camera_covariance.sigma << 0.021 * scale, 0.0537 * scale, 0.0313 * scale, 0.0011 * scale,
+      0.0031 * scale, 0.0023 * scale;
+  return r;
+}
+
+// What the cell shows after a restart (the active file read again) or a rollback (the previous
+// file read) is the largest per-axis sigma of the solve, kept in the file; a file without the
+// per-axis keys gives 0 (not known), not the sqrt(trace) it keeps.
+TEST(StateStore, TheSigmaInServiceIsReadBackFromTheFile) {
+  TempDir dir;
+  StateStore store(dir.path());
+  store.accept(solvedRecord(500, 1.0));
+  store.accept(solvedRecord(510, 2.0));
+  const CellCalibration restarted = cellCalibration(*store.readActive(), "restart");
+  EXPECT_EQ(restarted.sigma_mm, 2.0 * 0.0537);
+  EXPECT_EQ(restarted.sigma_deg, 2.0 * 0.0031);
+  const CellCalibration rolled_back = cellCalibration(store.rollback(), "rollback");
+  EXPECT_EQ(rolled_back.sigma_mm, 0.0537);
+  EXPECT_EQ(rolled_back.sigma_deg, 0.0031);
+
+  store.accept(record(520));  // no covariance: the file has no per-axis keys
+  const calibration::CalibrationRecord unknown = *store.readActive();
+  ASSERT_FALSE(unknown.camera_axis_sigma.has_value());
+  ASSERT_GT(unknown.camera_sigma_mm, 0.0);
+  const CellCalibration without = cellCalibration(unknown, "old");
+  EXPECT_EQ(without.sigma_mm, 0.0);
+  EXPECT_EQ(without.sigma_deg, 0.0);
 }
 
 }  // namespace

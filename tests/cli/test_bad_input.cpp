@@ -104,7 +104,13 @@ TEST(Usage, HelpAndUsageErrors) {
 TEST_F(BadInput, MissingDataset) {
   const RunResult r = runPickcell({"calibrate", (dir_ / "nothing").string()});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("nothing: is not a directory"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("nothing: does not exist, expected a dataset directory"), std::string::npos)
+      << r.err;
+  dir_.write("afile", "x");
+  const RunResult f = runPickcell({"calibrate", (dir_ / "afile").string()});
+  EXPECT_EQ(f.exit_code, 2);
+  EXPECT_NE(f.err.find("afile: is a file, expected a dataset directory"), std::string::npos)
+      << f.err;
 }
 
 TEST_F(BadInput, TargetFileErrors) {
@@ -226,6 +232,31 @@ TEST_F(BadInput, ImportVispProblems) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("not empty; use --force"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir_ / "o" / "poses.csv"));
+}
+
+TEST_F(BadInput, ImportVispWarnsForEveryFileItLeavesOut) {
+  // ViSP's eye-in-hand set with one pose file and another sample's image removed.
+  const fs::path src = dir_ / "data-eye-in-hand";
+  fs::copy(PICKCELL_DATA_DIR "/visp/data-eye-in-hand", src);
+  fs::remove(src / "franka_pose_rPe_3.yaml");
+  fs::remove(src / "franka_image-5.png");
+  const RunResult r = runPickcell({"import-visp", src.string(), (dir_ / "o").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("pickcell: warning: " + (src / "franka_image-3.png").string() +
+                       ": left out: no pose file franka_pose_rPe_3.yaml beside it\n"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("pickcell: warning: " + (src / "franka_pose_rPe_5.yaml").string() +
+                       ": left out: no image franka_image-5.png beside it\n"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.out.find("imported 6 samples into "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("; 2 files left out, see the warnings\n"), std::string::npos) << r.out;
+  const std::string poses = readFile(dir_ / "o" / "poses.csv");
+  EXPECT_EQ(poses.find("franka_image-3.png"), std::string::npos) << poses;
+  EXPECT_EQ(poses.find("franka_image-5.png"), std::string::npos) << poses;
+  EXPECT_NE(poses.find("franka_image-6.png"), std::string::npos) << poses;
+  EXPECT_FALSE(fs::exists(dir_ / "o" / "franka_image-3.png"));
 }
 
 }  // namespace

@@ -55,6 +55,8 @@ TEST(Detect, ExportsTruePointsAndPoses) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json doc = json::parse(r.out);
   EXPECT_EQ(doc["format"], "pickcell-detect-1");
+  EXPECT_EQ(doc["intrinsics"], "calibrated");
+  EXPECT_EQ(r.err.find("nominal"), std::string::npos) << r.err;
   ASSERT_EQ(doc["images"].size(), cell.calibration.size());
   EXPECT_EQ(doc["total"], 6);
   const auto object_points = vision::objectPoints(cell.config.target);
@@ -114,12 +116,38 @@ TEST(Detect, WithoutCameraYamlGivesPointsOnly) {
   EXPECT_NE(r.err.find("no camera.yaml"), std::string::npos) << r.err;
   const json doc = json::parse(r.out);
   EXPECT_TRUE(doc["camera"].is_null());
+  EXPECT_TRUE(doc["intrinsics"].is_null());
   for (const json& view : doc["images"]) {
     EXPECT_TRUE(view["found"].get<bool>());
     EXPECT_EQ(view["image_points"].size(), 4u);
     EXPECT_TRUE(view["camera_T_target"].is_null());
     EXPECT_TRUE(view["rms_px"].is_null());
   }
+}
+
+TEST(Detect, NominalIntrinsicsAreSaidToGiveApproximatePoses) {
+  // pickcell-synth's camera.yaml: the nominal lens, calibrated: false.
+  TempDir dir;
+  sim::SceneConfig config;
+  config.calibration_samples = 2;
+  config.validation_samples = 0;
+  config.outliers = 0;
+  sim::setImageSize(config, 640, 480);
+  sim::writeDataset(sim::generateCell(config), dir.path());
+  const fs::path set = dir / "calibration";
+  const std::string note = "pickcell: note: camera.yaml in " + set.string() +
+                           " says calibrated: false: camera_T_target is from these nominal "
+                           "intrinsics, so it is approximate";
+  const RunResult text = runPickcell({"detect", set.string()});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.err.find(note), std::string::npos) << text.err;
+  EXPECT_NE(text.out.find("target found in 2 of 2 images"), std::string::npos) << text.out;
+  const RunResult r = runPickcell({"detect", set.string(), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find(note), std::string::npos) << r.err;
+  const json doc = json::parse(r.out);
+  EXPECT_EQ(doc["intrinsics"], "nominal");
+  EXPECT_FALSE(doc["images"][0]["camera_T_target"].is_null());
 }
 
 TEST(Detect, UsageErrors) {

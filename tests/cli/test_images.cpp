@@ -164,7 +164,11 @@ TEST(Images, DetectionsAreReusedUntilTheImageOrTargetChanges) {
   // Another target.yaml: everything again.
   std::ofstream(dir / "calibration/target.yaml", std::ios::app) << "# edited\n";
   const RunResult target = runPickcell({"calibrate", set});
-  EXPECT_NE(target.err.find("another target.yaml"), std::string::npos) << target.err;
+  EXPECT_NE(target.err.find("note: target.yaml changed since " + detections.string() +
+                            " was written: detecting afresh"),
+            std::string::npos)
+      << target.err;
+  EXPECT_EQ(target.err.find("warning"), std::string::npos) << target.err;
   EXPECT_NE(target.err.find("reused 0 of 16"), std::string::npos) << target.err;
 
   // A damaged file is never trusted.

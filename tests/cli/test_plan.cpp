@@ -124,13 +124,13 @@ TEST(PlanCommand, WritesTheCsvAndPrintsAPasteableList) {
   EXPECT_NE(r.err.find("wrote 12 poses"), std::string::npos) << r.err;
 }
 
-TEST(PlanCommand, WritesAnySixOrSevenValueConvention) {
+TEST(PlanCommand, WritesAnyPoseConventionIncludingMatrices) {
   Cell cell;
   const calibration::Plan plan = expectedPlan(cell, 8);
   ASSERT_TRUE(plan.ok) << plan.message;
   using geometry::PoseConvention;
-  for (const PoseConvention c : {PoseConvention::kXyzMRotvecRad, PoseConvention::kXyzMmQuatWxyz,
-                                 PoseConvention::kXyzMThetau, PoseConvention::kXyzMQuatXyzw}) {
+  for (const PoseConvention c : geometry::allPoseConventions()) {
+    if (c == PoseConvention::kXyzMmRpyDeg) continue;  // the default, checked above
     const std::string name(geometry::conventionName(c));
     SCOPED_TRACE(name);
     const auto out = cell.dir / (name + ".csv");
@@ -140,11 +140,19 @@ TEST(PlanCommand, WritesAnySixOrSevenValueConvention) {
     expectCsvIsThePlan(testing::readFile(out), c, plan, 0.002);
     EXPECT_NE(r.out.find("P[1] " + geometry::columnNames(c)[0] + "="), std::string::npos);
   }
-  const auto r = runPickcell(cell.args({"--format", "matrix"}));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("--format is 'matrix', expected a 6- or 7-value pose convention"),
-            std::string::npos)
-      << r.err;
+  // A matrix row: 16 numbers, the last row 0 0 0 1, translation in mm (matrix) or m (matrix_m).
+  const auto rows = csvRows(testing::readFile(cell.dir / "matrix.csv"));
+  ASSERT_EQ(rows[1].size(), 17u);
+  EXPECT_EQ(std::vector<std::string>(rows[1].begin() + 13, rows[1].end()),
+            (std::vector<std::string>{"0.000000", "0.000000", "0.000000", "1.000000"}));
+  const auto t = plan.poses[0].base_T_flange.translation();
+  char x_mm[32];
+  std::snprintf(x_mm, sizeof x_mm, "%.3f", t.x());
+  EXPECT_EQ(rows[1][4], x_mm);
+  const auto rows_m = csvRows(testing::readFile(cell.dir / "matrix_m.csv"));
+  char x_m[32];
+  std::snprintf(x_m, sizeof x_m, "%.6f", t.x() / 1000);
+  EXPECT_EQ(rows_m[1][4], x_m);
 }
 
 TEST(PlanCommand, ThePlanIsNotADatasetPosesFile) {
@@ -191,7 +199,10 @@ TEST(PlanCommand, BadOptionsNameTheOptionAndWhatWasExpected) {
   expectUsage(cell.args({"--count", "2.5"}), "--count is '2.5', expected an integer");
   expectUsage(cell.args({"--max-tilt-deg", "100"}), "--max-tilt-deg is '100', expected");
   expectUsage(cell.args({"--seed", "-1"}), "--seed is '-1', expected an integer");
-  expectUsage(cell.args({"--format", "euler"}), "--format is 'euler'");
+  expectUsage(cell.args({"--format", "euler"}),
+              "--format is 'euler', expected a pose convention: xyz_mm_rpy_deg, "
+              "xyz_m_rotvec_rad, xyz_mm_quat_wxyz, xyz_m_thetau, matrix, matrix_m, "
+              "xyz_m_quat_xyzw");
   expectUsage(cell.args({"--frobnicate"}), "unknown option '--frobnicate'");
   expectUsage(cell.args({"extra"}), "unexpected argument 'extra'");
 

@@ -163,5 +163,28 @@ TEST(RecordsCommand, EmptyDamagedAndMissingInput) {
   EXPECT_THROW(records({state.path().string(), "--all"}), io::UsageError);
 }
 
+// The message of the InputError `records` throws for `args`, or "".
+std::string inputError(const std::vector<std::string>& args) {
+  try {
+    records(args);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(RecordsCommand, APathThatIsNoDirectorySaysWhatItIs) {
+  TempDir state;
+  state.write("records.txt", "not a directory");
+  const std::string file = (state / "records.txt").string();
+  EXPECT_EQ(inputError({file}), file +
+                                    ": is a file, expected a directory: pickcelld's state "
+                                    "directory holding records/, or a records directory");
+  const std::string missing = (state / "nowhere").string();
+  EXPECT_EQ(inputError({missing}), missing +
+                                       ": does not exist, expected a directory: pickcelld's "
+                                       "state directory holding records/, or a records directory");
+}
+
 }  // namespace
 }  // namespace pickcell::cli

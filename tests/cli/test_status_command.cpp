@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <csignal>
 #include <sstream>
 #include <string>
@@ -108,34 +109,130 @@ TEST(StatusCommand, JsonIsTheServersDocument) {
   EXPECT_EQ(nlohmann::json::parse(o.out), nlohmann::json::parse(kStatus));
 }
 
+// A loopback port: listening with `backlog` (the kernel completes connections nobody accepts), or
+// closed again when `listening` is false (nothing answers there).
+class LoopbackPort {
+ public:
+  explicit LoopbackPort(bool listening) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t length = sizeof(a);
+    EXPECT_EQ(::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+    ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &length);
+    port_ = ntohs(a.sin_port);
+    if (listening) {
+      EXPECT_EQ(::listen(fd_, 8), 0);
+    } else {
+      close();
+    }
+  }
+  ~LoopbackPort() { close(); }
+  int fd() const { return fd_; }
+  std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
+  std::string hostPort() const { return "127.0.0.1:" + std::to_string(port_); }
+
+ private:
+  void close() {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+  int fd_ = -1;
+  int port_ = 0;
+};
+
 TEST(StatusCommand, NoServerIsExit1WithTheReason) {
-  // A port nothing listens on: bound, read back and closed again.
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t length = sizeof(a);
-  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &length);
-  ::close(fd);
-  const int port = ntohs(a.sin_port);
-  const Output o = status({"--url", "http://127.0.0.1:" + std::to_string(port)});
+  const LoopbackPort closed(false);
+  const Output o = status({"--url", closed.url()});
   EXPECT_EQ(o.code, 1);
-  EXPECT_NE(o.err.find("no answer from http://127.0.0.1:" + std::to_string(port) + ": Connection"),
-            std::string::npos)
+  EXPECT_NE(
+      o.err.find("pickcell: error: no answer from " + closed.url() + ": could not connect to " +
+                 closed.hostPort() + ": connection refused (is pickcelld running"),
+      std::string::npos)
       << o.err;
   EXPECT_TRUE(o.out.empty());
 }
 
-TEST(StatusCommand, AnAnswerThatIsNoStatusIsExit1) {
+TEST(StatusCommand, ASilentServerTimesOutAndSaysSo) {
+  const LoopbackPort silent(true);  // connections complete, nothing is ever read or sent
+  const auto start = std::chrono::steady_clock::now();
+  const Output o = status({"--url", silent.url(), "--timeout", "0.3"});
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(o.code, 1);
+  EXPECT_NE(o.err.find("no answer from " + silent.url() +
+                       ": timed out waiting for the answer after 0.3 s"),
+            std::string::npos)
+      << o.err;
+  EXPECT_EQ(o.err.find("http.port"), std::string::npos) << o.err;  // something did answer
+  EXPECT_GE(seconds, 0.25);
+  EXPECT_LT(seconds, 2.0);
+  EXPECT_EQ(status({"--url", silent.url(), "--timeout", "0"}).code, kExitBadInput);
+}
+
+TEST(StatusCommand, AServerThatHangsUpIsNotATimeout) {
+  const LoopbackPort port(true);
+  std::thread hang_up([&] {
+    const int client = ::accept(port.fd(), nullptr, nullptr);
+    if (client >= 0) ::close(client);
+  });
+  const Output o = status({"--url", port.url()});
+  hang_up.join();
+  EXPECT_EQ(o.code, 1);
+  EXPECT_NE(o.err.find("the server closed the connection without an answer"), std::string::npos)
+      << o.err;
+}
+
+TEST(StatusCommand, AnAnswerThatIsNoStatusIsExit1AndSaysWhatItLacks) {
   FakeStatusServer not_json("<html>hello</html>");
-  EXPECT_EQ(status({"--url", not_json.url()}).code, 1);
-  FakeStatusServer other_json(R"({"hello": "world"})");
-  EXPECT_EQ(status({"--url", other_json.url()}).code, 1);
+  Output o = status({"--url", not_json.url()});
+  EXPECT_EQ(o.code, 1);
+  EXPECT_NE(o.err.find(not_json.url() + "/status.json is not a pickcell status document: the "
+                                        "answer is not JSON (it begins '<html>hello</html>')"),
+            std::string::npos)
+      << o.err;
+  FakeStatusServer other_json(R"({"hello": "world", "n": 1})");
+  o = status({"--url", other_json.url()});
+  EXPECT_EQ(o.code, 1);
+  EXPECT_NE(o.err.find("is not a pickcell status document: it has no 'state' and 'counts'"),
+            std::string::npos)
+      << o.err;
+  EXPECT_NE(o.err.find("it has hello, n)"), std::string::npos) << o.err;
+  FakeStatusServer array("[1, 2]");
+  o = status({"--url", array.url()});
+  EXPECT_EQ(o.code, 1);
+  EXPECT_NE(o.err.find("the answer is JSON, but not an object"), std::string::npos) << o.err;
   FakeStatusServer forbidden("403 Forbidden", 403);
-  const Output o = status({"--url", forbidden.url()});
+  o = status({"--url", forbidden.url()});
   EXPECT_EQ(o.code, 1);
   EXPECT_NE(o.err.find("answered HTTP 403"), std::string::npos) << o.err;
+}
+
+TEST(StatusCommand, AStatusWithOnlyStateAndCountsPrintsDashes) {
+  FakeStatusServer bare(R"({"state": "ready", "counts": {}, "calibration": null})");
+  const Output o = status({"--url", bare.url()});
+  ASSERT_EQ(o.code, kExitOk) << o.err;
+  EXPECT_NE(o.out.find("state        ready\ncalibration  none\n"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("cycle p50 -, p99 -"), std::string::npos) << o.out;
+}
+
+TEST(StatusCommand, TakesTheDocumentsOwnUrl) {
+  FakeStatusServer server(kStatus);
+  for (const std::string& url :
+       {server.url() + "/status.json", server.url() + "/status.json/", server.url() + "//"}) {
+    const Output o = status({"--url", url, "--json"});
+    ASSERT_EQ(o.code, kExitOk) << url << ": " << o.err;
+    EXPECT_EQ(nlohmann::json::parse(o.out), nlohmann::json::parse(kStatus));
+  }
+  // The messages name the document once, not /status.json/status.json.
+  FakeStatusServer empty("{}");
+  const Output o = status({"--url", empty.url() + "/status.json"});
+  EXPECT_EQ(o.code, 1);
+  EXPECT_EQ(o.err.rfind("pickcell: error: " + empty.url() + "/status.json is not a pickcell", 0),
+            0u)
+      << o.err;
+  EXPECT_NE(o.err.find("it has no keys)"), std::string::npos) << o.err;
 }
 
 TEST(StatusCommand, BadUrlsAreUsageErrors) {

@@ -229,7 +229,9 @@ void checkReadOnly(const RegisterBank& bank, const RegisterMapOptions& options) 
     if (a == reg::kResponseId || (a >= reg::kRequestBase && a < reg::kRequestEnd)) continue;
     check(now[a] == initial[a], "a PLC write changed a read-only register");
   }
-  check(now[reg::kResponseId] != now[reg::kRequestId], "response_id == request_id, no result");
+  // (request_id 0 is no request: no PLC waits for an answer to it.)
+  check(now[reg::kRequestId] == cell::kNoRequest || now[reg::kResponseId] != now[reg::kRequestId],
+        "response_id == request_id, no result");
 }
 
 // The setpoint registers hold `published` (within the encoding's resolution).
@@ -279,7 +281,9 @@ void checkCycleSide(RegisterBank& bank, const RegisterMapOptions& options) {
       check(words[a] == 0, "setpoint != 0");
   }
   // A new request_id from the PLC takes the answer away in the same transaction.
-  const std::array<std::uint16_t, 1> next{static_cast<std::uint16_t>(request.request_id + 1)};
+  // 65535 wraps to 1: 0 is never a request.
+  const auto plus_one = static_cast<std::uint16_t>(request.request_id + 1);
+  const std::array<std::uint16_t, 1> next{plus_one == 0 ? std::uint16_t{1} : plus_one};
   check(bank.plcWrite(reg::kRequestId, next) == cell::ModbusException::kNone, "request_id write");
   const auto after = bank.snapshot();
   check(after[reg::kResultCode] == static_cast<std::uint16_t>(cell::ResultCode::kPending) &&

@@ -31,8 +31,10 @@ inline constexpr std::uint16_t kCapture = 2;
 inline constexpr std::uint16_t kSolve = 3;
 inline constexpr std::uint16_t kAccept = 4;
 inline constexpr std::uint16_t kRollback = 5;
+inline constexpr std::uint16_t kCheckPose = 6;
 inline constexpr std::uint16_t kTeachGrasp = 7;
 inline constexpr std::uint16_t kClear = 8;
+inline constexpr std::uint16_t kAcceptOverride = 9;
 
 inline const fs::path kScript = fs::path(PICKCELL_SOURCE_DIR) / "tests/integration/pymodbus_commission.py";
 

@@ -18,12 +18,12 @@ on stdin and answers each with exactly one line on stdout, `key=value` pairs sep
                               heartbeat meanwhile; answers the commissioning block plus
                               waited_ms= and max_beat_gap_ms= (the longest time the heartbeat
                               did not change)
-  churn SECONDS               accept (job 1) once, then rollback over and over until SECONDS
+  churn SECONDS               accept_override once, then rollback over and over until SECONDS
                               pass or a request fails; answers ops= (acknowledged operations)
                               and the code of the last one
   quit
 
-The register layout is that of register map version 2 (README, "PLC interface"), float32 ABCD
+The register layout is that of register map version 3 (README, "PLC interface"), float32 ABCD
 and xyz_mm_rpy_deg, the shipped simulated cell's settings.
 """
 import logging
@@ -35,8 +35,8 @@ from pymodbus.client import ModbusTcpClient
 
 HOME = [400.0, 0.0, 500.0, 180.0, 0.0, 0.0]
 COMMAND_CAPTURE = 2
-COMMAND_ACCEPT = 4
 COMMAND_ROLLBACK = 5
+COMMAND_ACCEPT_OVERRIDE = 9
 
 
 class PlcError(Exception):
@@ -145,7 +145,7 @@ class Plc:
         deadline = time.monotonic() + seconds
         ops, code = 0, None
         try:
-            result = self.request(COMMAND_ACCEPT, 1)
+            result = self.request(COMMAND_ACCEPT_OVERRIDE, 0)
             code = result["code"]
             if code != 0:
                 return {"ops": ops, "code": code, "failed": "accept"}

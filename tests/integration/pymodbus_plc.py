@@ -86,7 +86,7 @@ def main():
         check(time.monotonic() < deadline, "cannot connect to port %d" % args.port)
         time.sleep(0.1)
     status = wait_ready(client)
-    check(status[0] == 2, "map_version %d, expected 2" % status[0])
+    check(status[0] == 3, "map_version %d, expected 3" % status[0])
     check(status[5] == 0 and status[6] == 0, "encoding/word order %d/%d" % (status[5], status[6]))
 
     for address in (0, 2, 104):

@@ -1,4 +1,4 @@
-// Commissioning from the PLC (register map version 2) against the real pickcelld process: a
+// Commissioning from the PLC (register map version 3) against the real pickcelld process: a
 // PLC written with pymodbus (pymodbus_commission.py, spoken to line by line) captures the flange
 // board of the simulated robot, solves, accepts; the test checks the accepted file against the
 // simulated cell's truth, that the daemon stays responsive during a solve, that every misuse gets
@@ -122,7 +122,7 @@ TEST(Commissioning, FullCommissioningIsWithinTheTruth) {
   // check_pose with the accepted calibration (it holds the board's flange_T_target): the
   // camera's view of the flange agrees with robot_* to within the robot's noise.
   {
-    const Fields r = plc.request(6, 0, run.last_pose);
+    const Fields r = plc.request(kCheckPose, 0, run.last_pose);
     EXPECT_EQ(code(r), 0) << describe(r);
     const Fields after = plc.comm();
     EXPECT_GT(num(after, "check_mm"), 0.0) << describe(after);
@@ -176,7 +176,7 @@ TEST(Commissioning, MisuseGetsItsCodeAndChangesNothing) {
 
   ASSERT_TRUE(fs::exists(state / "capture" / "poses.csv")) << "the capture set exists at start";
   misuse("accept with nothing solved", kAccept, 0, none, cell::ResultCode::kNothingToAccept);
-  misuse("accept override with nothing solved", kAccept, 1, none,
+  misuse("accept_override with nothing solved", kAcceptOverride, 0, none,
          cell::ResultCode::kNothingToAccept);
   misuse("rollback without a previous", kRollback, 0, none, cell::ResultCode::kNothingToAccept);
   misuse("solve of an empty set", kSolve, 0, none, cell::ResultCode::kTooFewSamples);
@@ -202,7 +202,7 @@ TEST(Commissioning, MisuseGetsItsCodeAndChangesNothing) {
     misuse("capture with the board turned away", kCapture, 0, turned,
            cell::ResultCode::kTargetNotFound);
   }
-  misuse("unknown command", 9, 0, none, cell::ResultCode::kUnknownCommand);
+  misuse("unknown command", 10, 0, none, cell::ResultCode::kUnknownCommand);
   EXPECT_EQ(num(plc.comm(), "sample_count"), 3);
 
   // A solve whose verdict is not ok: 15 views at one height, turned by a few degrees only.
@@ -226,22 +226,83 @@ TEST(Commissioning, MisuseGetsItsCodeAndChangesNothing) {
   EXPECT_NE(num(solved, "verdict"), 0) << describe(solved);
   EXPECT_GT(num(solved, "used"), 0) << "the solve must succeed for this check" << daemon.log();
   misuse("accept of a verdict that is not ok", kAccept, 0, none, cell::ResultCode::kVerdictNotOk);
+  // job keeps its value from the last pick: accept must not read it as an override.
+  ASSERT_EQ(code(plc.request(kLocate, 1)), 0);
+  misuse("accept with job 1 left from a pick", kAccept, 1, none, cell::ResultCode::kVerdictNotOk);
   EXPECT_FALSE(fs::exists(state / "calibration.yaml"));
   {
-    const Fields r = plc.request(kAccept, 1);  // the override
+    const Fields r = plc.request(kAcceptOverride, 0);
     ASSERT_EQ(code(r), 0) << describe(r) << daemon.log();
     EXPECT_TRUE(fs::exists(state / "calibration.yaml"));
     EXPECT_EQ(num(plc.comm(), "source"), 2);
     EXPECT_NE(daemon.log().find("verdict overridden"), std::string::npos);
   }
-  misuse("accept of an accepted result", kAccept, 1, none, cell::ResultCode::kNothingToAccept);
-  misuse("rollback after the first accept (no previous)", kRollback, 0, none,
+  misuse("accept_override of an accepted result", kAcceptOverride, 0, none,
          cell::ResultCode::kNothingToAccept);
-  // The daemon keeps answering: heartbeat and a pick.
+  // Rollback after the first accept: the configuration's calibration, in service before it.
+  {
+    const Fields r = plc.request(kRollback, 0);
+    ASSERT_EQ(code(r), 0) << describe(r) << daemon.log();
+    EXPECT_EQ(num(plc.comm(), "source"), 1) << describe(plc.comm());
+  }
+  // The daemon keeps answering: heartbeat and a pick (with the shipped, exact calibration).
   const double beat = num(plc.status(), "heartbeat");
-  expectPickMatchesTruth(plc, config_file, 1, 5.0, 0.5);
+  expectPickMatchesTruth(plc, config_file, 1, 0.2, 0.02);
   std::this_thread::sleep_for(milliseconds(300));
   EXPECT_NE(num(plc.status(), "heartbeat"), beat);
+  daemon.signal(SIGTERM);
+  EXPECT_EQ(daemon.wait(milliseconds(10000)), 0) << daemon.log();
+
+  // After a restart the configuration's calibration is still the one in service, and the
+  // accepted one waits for a rollback.
+  Process again(daemonArgs(config_file), dir / "daemon-again.log");
+  PyPlc plc_again(port, dir.path(), "pyplc-again");
+  ASSERT_TRUE(plc_again.connected()) << again.log() << plc_again.stderrText();
+  ASSERT_EQ(num(plc_again.waitStarted(), "state"), 1) << again.log();
+  EXPECT_EQ(num(plc_again.comm(), "source"), 1) << again.log();
+  ASSERT_EQ(code(plc_again.request(kRollback, 0)), 0) << again.log();
+  EXPECT_EQ(num(plc_again.comm(), "source"), 2);
+  again.signal(SIGTERM);
+  EXPECT_EQ(again.wait(milliseconds(10000)), 0) << again.log();
+}
+
+// The shipped sim-calibration.yaml is the simulated cell's truth, the camera and the board on the
+// flange: check_pose before any commissioning agrees with robot_* to within the robot's noise.
+// A check_pose that fails then leaves no check to read.
+TEST(Commissioning, TheShippedCalibrationPassesCheckPoseBeforeCommissioning) {
+  REQUIRE_PYMODBUS();
+  ScratchDir dir;
+  const int port = freePort();
+  const fs::path config_file = startConfig(dir.path(), port);
+  Process daemon(daemonArgs(config_file), dir / "daemon.log");
+  PyPlc plc(port, dir.path());
+  ASSERT_TRUE(plc.connected()) << daemon.log() << plc.stderrText();
+  ASSERT_EQ(num(plc.waitStarted(), "state"), 1) << daemon.log();
+  const Fields start = plc.comm();
+  ASSERT_EQ(num(start, "source"), 1) << describe(start);
+  EXPECT_EQ(num(start, "check_mm"), -1.0) << "no check yet: " << describe(start);
+  const std::vector<double> planned = values(start, "next_pose");  // the whole board in view
+  ASSERT_EQ(planned.size(), 6u) << describe(start);
+  for (const auto& [dx, dy] : {std::pair{0.0, 0.0}, {20.0, 0.0}, {0.0, -20.0}}) {
+    std::vector<double> pose = planned;
+    pose[0] += dx;
+    pose[1] += dy;
+    const Fields r = plc.request(kCheckPose, 0, pose);
+    ASSERT_EQ(code(r), 0) << describe(r) << daemon.log();
+    const Fields c = plc.comm();
+    std::cout << "check_pose on the shipped calibration at" << poseText(pose) << ": "
+              << num(c, "check_mm") << " mm " << num(c, "check_deg") << " deg\n";
+    EXPECT_GE(num(c, "check_mm"), 0.0) << describe(c);
+    EXPECT_LT(num(c, "check_mm"), 0.5) << describe(c);  // drift_warning_mm
+    EXPECT_LT(num(c, "check_deg"), 0.1) << describe(c);
+    EXPECT_EQ(num(c, "drift_warning"), 0) << describe(c);
+  }
+  const Fields lost = plc.request(kCheckPose, 0, {1500, 900, 300, 180, 0, 0});
+  ASSERT_EQ(code(lost), rc(cell::ResultCode::kTargetNotFound)) << describe(lost);
+  const Fields after = plc.comm();
+  EXPECT_EQ(num(after, "check_mm"), -1.0) << "a stale check is shown: " << describe(after);
+  EXPECT_EQ(num(after, "check_deg"), -1.0) << describe(after);
+  EXPECT_EQ(num(after, "drift_warning"), 0) << describe(after);
   daemon.signal(SIGTERM);
   EXPECT_EQ(daemon.wait(milliseconds(10000)), 0) << daemon.log();
 }
@@ -271,7 +332,8 @@ TEST(Commissioning, WithoutTheCommissioningSectionCaptureIsNotConfigured) {
     EXPECT_EQ(num(plc.comm(), "sample_count"), 0);
   }
   // accept and rollback still work without it: here there is nothing to take.
-  EXPECT_EQ(code(plc.request(kAccept, 1)), rc(cell::ResultCode::kNothingToAccept));
+  EXPECT_EQ(code(plc.request(kAccept, 0)), rc(cell::ResultCode::kNothingToAccept));
+  EXPECT_EQ(code(plc.request(kAcceptOverride, 0)), rc(cell::ResultCode::kNothingToAccept));
   EXPECT_EQ(code(plc.request(kRollback, 0)), rc(cell::ResultCode::kNothingToAccept));
   expectPickMatchesTruth(plc, config_file, 1, 0.2, 0.02);
   daemon.signal(SIGTERM);

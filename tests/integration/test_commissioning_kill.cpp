@@ -143,7 +143,9 @@ TEST(Commissioning, KillDuringAcceptKeepsTheOldOrNewCalibrationWhole) {
     // The restarted daemon serves the calibration the files hold, and picks with it.
     const auto active = fileBytes(state / "calibration.yaml");
     const Fields c = plc.comm();
-    EXPECT_EQ(num(c, "source"), active ? 2 : 1) << describe(c);
+    // A kept copy of the configuration's calibration as the active file: the configuration's.
+    const bool accepted_active = active && active->rfind("# pickcelld: kept for rollback", 0) != 0;
+    EXPECT_EQ(num(c, "source"), accepted_active ? 2 : 1) << describe(c);
     if (accepted) {
       EXPECT_TRUE(active) << "an acknowledged accept was lost";
     }
@@ -163,7 +165,7 @@ TEST(Commissioning, KillDuringAcceptKeepsTheOldOrNewCalibrationWhole) {
       ASSERT_EQ(first.recorded, 7) << describe(first.stopped);
       ASSERT_EQ(code(plc.request(kSolve, 0)), 0);
       ASSERT_EQ(num(plc.call("wait_solve 60", milliseconds(70000)), "solve_state"), 2);
-      ASSERT_EQ(code(plc.request(kAccept, 1)), 0) << daemon.log();
+      ASSERT_EQ(code(plc.request(kAcceptOverride, 0)), 0) << daemon.log();
       accepted = true;
     }
     const auto active_before = fileBytes(state / "calibration.yaml");
@@ -177,7 +179,7 @@ TEST(Commissioning, KillDuringAcceptKeepsTheOldOrNewCalibrationWhole) {
     const Fields solved = plc.call("wait_solve 60", milliseconds(70000));
     ASSERT_EQ(num(solved, "solve_state"), 2) << describe(solved) << daemon.log();
 
-    // accept (job 1), then rollback after rollback, until the kill.
+    // accept_override, then rollback after rollback, until the kill.
     const int delay = delay_ms(rng);
     Fields churn;
     {

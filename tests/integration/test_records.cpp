@@ -204,8 +204,17 @@ TEST_F(Records, ReplayRunsEveryRecordedImageOnceThroughTheConfigurationNow) {
     const auto code = run.wait(milliseconds(30000));
     return std::pair{code.value_or(-1), run.log()};
   };
-  const auto [same_code, same_text] = replay({"--json"});
-  ASSERT_EQ(same_code, 0) << same_text;
+  const auto [same_code, same_log] = replay({"--json"});
+  ASSERT_EQ(same_code, 0) << same_log;
+  // stderr's line first (the log holds both): which calibration the records ran through.
+  const std::size_t json_at = same_log.find('[');
+  ASSERT_NE(json_at, std::string::npos) << same_log;
+  EXPECT_NE(same_log.substr(0, json_at).find("pickcell replay: calibration " +
+                                             (dir / "sim-calibration.yaml").string() +
+                                             " (the configuration's calibration key)"),
+            std::string::npos)
+      << same_log;
+  const std::string same_text = same_log.substr(json_at);
   const json same = json::parse(same_text);
   ASSERT_EQ(same.size(), 4u) << same_text;
   for (std::size_t i = 0; i < 3; ++i) {
@@ -218,9 +227,27 @@ TEST_F(Records, ReplayRunsEveryRecordedImageOnceThroughTheConfigurationNow) {
   EXPECT_TRUE(same[3].at("replayed").is_null());
   EXPECT_EQ(same[3].at("skipped"), "no image kept");
 
+  // A candidate calibration, given on the command line: the configuration is not touched.
   const fs::path calibration = dir / "sim-calibration.yaml";
-  writeText(calibration, std::regex_replace(readText(calibration), std::regex("\\{x: 500, y: 0"),
-                                            "{x: 510, y: 0"));
+  const fs::path candidate = dir / "candidate.yaml";
+  writeText(candidate, std::regex_replace(readText(calibration), std::regex("\\{x: 500, y: 0"),
+                                          "{x: 510, y: 0"));
+  const auto [candidate_code, candidate_text] =
+      replay({"--calibration", candidate.string(), "--max-position-mm", "1"});
+  EXPECT_EQ(candidate_code, 1) << candidate_text;
+  EXPECT_NE(candidate_text.find(candidate.string() + " (given with --calibration)"),
+            std::string::npos)
+      << candidate_text;
+  EXPECT_NE(candidate_text.find("setpoints moved at most 10.000 mm"), std::string::npos)
+      << candidate_text;
+  // A gate that replays nothing (only the failure, which kept no image) does not pass.
+  const auto [none_code, none_text] = replay({"--failures", "--max-position-mm", "1"});
+  EXPECT_EQ(none_code, 1) << none_text;
+  EXPECT_NE(none_text.find("nothing was replayed: the only record has no kept image"),
+            std::string::npos)
+      << none_text;
+
+  fs::copy_file(candidate, calibration, fs::copy_options::overwrite_existing);
   const auto [moved_code, moved_text] = replay({"--max-position-mm", "1"});
   EXPECT_EQ(moved_code, 1) << moved_text;
   EXPECT_NE(moved_text.find("replayed 3 of 4 records: 3 with the recorded result, 0 changed; "

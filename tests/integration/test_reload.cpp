@@ -322,7 +322,7 @@ TEST_F(Reload, IsRefusedDuringASolveAndTheDaemonsOwnAcceptIsNoChangeFromOutside)
     std::this_thread::sleep_for(milliseconds(50));
   }
   ASSERT_EQ(plc.reg(cell::reg::kSolveState), 2) << daemon->log();
-  const auto accept = request(plc, cell::Command::kAccept, 1);  // job 1: whatever the verdict
+  const auto accept = request(plc, cell::Command::kAcceptOverride, 0);  // whatever the verdict
   ASSERT_TRUE(accept && accept->code == cell::ResultCode::kSuccess) << daemon->log();
   const fs::path accepted = dir / "state" / "calibration.yaml";
   ASSERT_TRUE(logShows(*daemon, "now active: " + accepted.string())) << daemon->log();

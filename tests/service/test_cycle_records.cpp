@@ -396,6 +396,27 @@ TEST(CycleRecords, WhileBehindTheImagesGoFirstSuccessesBeforeFailures) {
   }
 }
 
+TEST(CycleRecords, TheImageNoteCountsInTheSingularToo) {
+  TempDir dir;
+  std::ostringstream log_text;
+  Logger log(log_text);
+  StuckDisk disk;
+  RecordsOptions options = at(dir.path());
+  options.write = disk.writer();
+  options.frame_capacity = 2;  // a success keeps its frame while fewer than 1 is held
+  CycleRecords records(limits(100, 100, 20), options, log);
+  ASSERT_TRUE(records.submit(record(1, cell::ResultCode::kSuccess)));
+  ASSERT_TRUE(disk.waitUntilEntered());  // record 1 and its frame in hand, nothing queued
+  ASSERT_TRUE(records.submit(record(2, cell::ResultCode::kSuccess)));
+  ASSERT_TRUE(records.submit(record(3, cell::ResultCode::kSuccess)));
+  disk.release();
+  records.flush();
+  EXPECT_EQ(readJson(dir / recordJsonName(2))["image_note"],
+            "not kept: the records writer was behind (1 image and 0 records waiting)");
+  EXPECT_EQ(readJson(dir / recordJsonName(3))["image_note"],
+            "not kept: the records writer was behind (1 image and 1 record waiting)");
+}
+
 // A disk that fills up: every write fails with ENOSPC's message while `full` is set.
 struct FullDisk {
   std::atomic<bool> full{true};

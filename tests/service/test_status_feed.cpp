@@ -82,11 +82,12 @@ TEST(StatusFeed, AcceptTakesTheSolvesVerdictRollbackAndReloadDoNotInventOne) {
   StatusFeed feed(bank, {});
   EXPECT_FALSE(feed.snapshot().calibration.active);
   const auto accepted = calibrationFile("/state/calibration.yaml", 0.08);
-  feed.onCycleDone(answered(cell::Command::kAccept, cell::ResultCode::kSuccess, 5), accepted,
+  feed.onCycleDone(answered(cell::Command::kAcceptOverride, cell::ResultCode::kSuccess, 5),
+                   accepted,
                    static_cast<std::uint16_t>(calibration::Verdict::kInsufficientRotation));
   CalibrationStatus c = feed.snapshot().calibration;
   EXPECT_TRUE(c.active);
-  EXPECT_EQ(c.verdict, "insufficient_rotation");  // accepted with the override
+  EXPECT_EQ(c.verdict, "insufficient_rotation");  // accepted with the override (command 9)
   EXPECT_EQ(c.sigma_mm, 0.08);
   EXPECT_EQ(c.file, "/state/calibration.yaml");
 

@@ -43,18 +43,21 @@ def main():
 
     status = client.read_holding_registers(0, 9, slave=1)
     check(not status.isError(), "status read failed: %s" % status)
-    check(status.registers[0] == 2, "map_version %d, expected 2" % status.registers[0])
+    check(status.registers[0] == 3, "map_version %d, expected 3" % status.registers[0])
     check(status.registers[2] == 1, "state %d, expected 1 ready" % status.registers[2])
 
     expect_exception(client.write_register(2, 5, slave=1), 2, "FC06 to state")
     expect_exception(client.read_holding_registers(9, 1, slave=1), 2, "FC03 of unmapped 9")
     expect_exception(client.write_registers(110, [0] * 100, slave=1), 2, "FC16 over 110..209")
+    # More registers than one FC16 may carry: exception 03, and the connection stays.
+    expect_exception(client.write_registers(200, [0] * 124, slave=1), 3, "FC16 of 124 registers")
+    expect_exception(client.read_holding_registers(0, 126, slave=1), 3, "FC03 of 126 registers")
     job = client.read_holding_registers(201, 1, slave=1)
     check(not job.isError() and job.registers[0] == 0, "refused FC16 changed job: %s" % job)
 
     request_id = client.read_holding_registers(214, 1, slave=1).registers[0]
     for _ in range(2):
-        request_id = (request_id + 1) & 0xFFFF
+        request_id = request_id % 0xFFFF + 1  # 65535 wraps to 1: 0 is never a request
         pose = [400.0, -100.0, 300.0, 180.0, 0.0, 90.0]
         words = [1, 42]
         for value in pose:
