@@ -203,7 +203,8 @@ TEST(RegisterMap, Version3HasAcceptOverrideAndJobOverridesNothing) {
 
 // fault_code gives a reason in fault only: booting has none (the controller publishes 0).
 TEST(RegisterMap, FaultCodeIsDescribedAsZeroWhileBooting) {
-  const std::string& text = find(registerMap({}), "fault_code").description;
+  const auto map = registerMap({});
+  const std::string& text = find(map, "fault_code").description;
   EXPECT_EQ(text.find("fault or booting"), std::string::npos) << text;
   EXPECT_NE(text.find("also while booting"), std::string::npos) << text;
 }

@@ -247,8 +247,9 @@ TEST(StateStore, CellCalibrationCarriesTheTransformsAndTheSigmas) {
   EXPECT_EQ(c.sigma_mm, 0.0);
   EXPECT_EQ(c.sigma_deg, 0.0);
   // Read from a file with uncertainty.camera_axes_*: their largest (mm, deg).
-  r.camera_axis_sigma = Eigen::Matrix<double, 6, 1>();
-  *r.camera_axis_sigma << 0.04, 0.01, 0.07, 0.002, 0.006, 0.001;
+  Eigen::Matrix<double, 6, 1> axes;
+  axes << 0.04, 0.01, 0.07, 0.002, 0.006, 0.001;
+  r.camera_axis_sigma = axes;
   const CellCalibration from_file = cellCalibration(r, "x");
   EXPECT_EQ(from_file.sigma_mm, 0.07);
   EXPECT_EQ(from_file.sigma_deg, 0.006);

@@ -101,7 +101,7 @@ class Plc:
 
     def request(self, command, job, pose=None, timeout=30.0):
         pose = HOME if pose is None else pose
-        request_id = (self.read(214, 1)[0] + 1) & 0xFFFF
+        request_id = self.read(214, 1)[0] % 0xFFFF + 1  # 65535 wraps to 1: 0 is no request
         words = [command, job]
         for value in pose:
             words += float_words(value)

@@ -54,7 +54,8 @@ def wait_ready(client):
 
 
 def request(client, job):
-    request_id = (client.read_holding_registers(214, 1, slave=1).registers[0] + 1) & 0xFFFF
+    # 65535 wraps to 1: 0 is never a request
+    request_id = client.read_holding_registers(214, 1, slave=1).registers[0] % 0xFFFF + 1
     words = [1, job]
     for value in [400.0, 0.0, 500.0, 180.0, 0.0, 0.0]:
         words += float_words(value)
