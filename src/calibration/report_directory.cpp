@@ -1,11 +1,6 @@
 // The report directory on disk (report_html.hpp): the overlays, the atomic write, the swaps the
 // daemon makes on accept and rollback.
-#include <sys/stat.h>
-#include <unistd.h>
 
-#include <cerrno>
-#include <cstdlib>
-#include <cstring>
 #include <exception>
 #include <fstream>
 
@@ -14,6 +9,7 @@
 #include "calibration/report_html.hpp"
 #include "io/atomic_file.hpp"
 #include "io/errors.hpp"
+#include "io/output_directory.hpp"
 #include "vision/image_io.hpp"
 #include "vision/overlay.hpp"
 
@@ -26,36 +22,9 @@ namespace fs = std::filesystem;
 constexpr int kMaxOverlayWidth = 960;
 constexpr const char* kGeneratorMark = "<meta name=\"generator\" content=\"pickcell calibration";
 
-std::string systemError(int error) {
-  return std::strerror(error);
-}
-
 fs::path cleanPath(const fs::path& directory) {
   const fs::path absolute = fs::absolute(directory).lexically_normal();
   return absolute.has_filename() ? absolute : absolute.parent_path();
-}
-
-// Temporary directories a writer that died left beside `target` (".<name>.tmp-XXXXXX").
-void removeStaleTemporaries(const fs::path& target) {
-  const std::string prefix = "." + target.filename().string() + ".tmp-";
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(target.parent_path(), ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind(prefix, 0) == 0 && name.size() == prefix.size() + 6) {
-      fs::remove_all(entry.path(), ec);
-    }
-  }
-}
-
-fs::path makeTemporaryDirectory(const fs::path& target) {
-  std::string pattern =
-      (target.parent_path() / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
-  if (::mkdtemp(pattern.data()) == nullptr) {
-    throw InputError(
-        target.string(), 0, "",
-        "cannot be written: no temporary directory beside it (" + systemError(errno) + ")");
-  }
-  return pattern;
 }
 
 OverlayFile drawOne(const figures::ReportData& data, const figures::WorstSample& w,
@@ -136,20 +105,9 @@ void checkReportTarget(const fs::path& directory) {
 
 void writeReport(const fs::path& directory, const figures::ReportData& data) {
   checkReportTarget(directory);
-  const fs::path target = cleanPath(directory);
-  removeStaleTemporaries(target);
-  const fs::path temporary = makeTemporaryDirectory(target);
-  try {
-    ::chmod(temporary.c_str(), 0755);        // mkdtemp makes it 0700; a report is for reading
-    writeFiles(temporary, data);             // each file written and its directory flushed
-    io::exchangeDurably(temporary, target);  // an old report is now at the temporary name
-  } catch (...) {
-    std::error_code ec;
-    fs::remove_all(temporary, ec);
-    throw;
-  }
-  std::error_code ec;
-  fs::remove_all(temporary, ec);
+  // Built beside it and exchanged in one rename: a browser or a crash sees one whole report.
+  io::replaceDirectory(cleanPath(directory),
+                       [&](const fs::path& temporary) { writeFiles(temporary, data); });
 }
 
 }  // namespace pickcell::calibration::report_html

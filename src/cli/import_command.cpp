@@ -18,8 +18,8 @@
 #include "io/atomic_file.hpp"
 #include "io/count_text.hpp"
 #include "io/errors.hpp"
+#include "io/output_directory.hpp"
 #include "io/yaml_read.hpp"
-#include "sim/output_directory.hpp"
 
 namespace pickcell::cli {
 namespace {
@@ -284,7 +284,7 @@ int runImportVisp(const ParsedArgs& parsed, const Console& console) {
     throw InputError(src.string(), 0, "", "is not a directory (expected ViSP hand-eye data)");
   }
   const calibration::Mount mount = mountOf(src, parsed.value("mount"));
-  sim::checkOutputDirectory(out, parsed.flag("force"), "write into it");
+  io::checkOutputDirectory(out, parsed.flag("force"), "write into it");
 
   // Read and check everything before writing anything.
   std::size_t left_out = 0;

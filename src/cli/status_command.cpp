@@ -155,7 +155,10 @@ std::string failureText(httplib::Error error, const Url& url, const Timeouts& ti
       }
       return std::string("the server closed the connection without an answer") + kOtherServer;
     case httplib::Error::Write:
-      return "the connection broke while the request was sent";
+      // A server that hangs up at once can do so before the request is out (EPIPE, reset).
+      return std::string("the server closed the connection without an answer, before the "
+                         "request was sent") +
+             kOtherServer;
     case httplib::Error::ExceedRedirectCount:
       return "too many redirects";
     case httplib::Error::Compression:

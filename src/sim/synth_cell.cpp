@@ -18,7 +18,7 @@
 #include "geometry/pose_convention.hpp"
 #include "io/atomic_file.hpp"
 #include "io/errors.hpp"
-#include "sim/output_directory.hpp"
+#include "io/output_directory.hpp"
 
 namespace pickcell::sim {
 namespace fs = std::filesystem;
@@ -536,7 +536,7 @@ void writeFiles(const SyntheticCell& cell, const fs::path& out, int thread_count
 }  // namespace
 
 void checkDatasetOutput(const fs::path& out, bool replace) {
-  checkOutputDirectory(out, replace, "replace it as a whole");
+  io::checkOutputDirectory(out, replace, "replace it as a whole");
   std::error_code ec;
   if (replace && fs::is_directory(out, ec) && !fs::is_empty(out, ec) && !isSyntheticSet(out)) {
     throw InputError(out.string(), 0, "",
@@ -547,7 +547,7 @@ void checkDatasetOutput(const fs::path& out, bool replace) {
 
 void writeDataset(const SyntheticCell& cell, const fs::path& out, const WriteOptions& options) {
   checkDatasetOutput(out, options.replace);
-  replaceDirectory(out, [&](const fs::path& dir) { writeFiles(cell, dir, options.threads); });
+  io::replaceDirectory(out, [&](const fs::path& dir) { writeFiles(cell, dir, options.threads); });
 }
 
 }  // namespace pickcell::sim

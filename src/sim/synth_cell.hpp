@@ -143,7 +143,7 @@ void checkDatasetOutput(const std::filesystem::path& out, bool replace);
 /// Writes OUT/calibration/ and OUT/validation/ (each: target.yaml, camera.yaml with the NOMINAL
 /// intrinsics and calibrated: false, dataset.yaml, poses.csv, images/NNNN.png, truth.yaml) and
 /// OUT/truth.yaml. The set is built in a temporary directory beside OUT and put in OUT's place in
-/// one rename (sim/output_directory.hpp): nothing of an earlier set stays, and a reader never sees
+/// one rename (io/output_directory.hpp): nothing of an earlier set stays, and a reader never sees
 /// a mix. Checks OUT with checkDatasetOutput() first. Throws pickcell::InputError naming the file
 /// or directory when writing fails.
 void writeDataset(const SyntheticCell& cell, const std::filesystem::path& out,

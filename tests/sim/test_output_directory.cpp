@@ -1,4 +1,4 @@
-// Output directories filled as a whole (sim/output_directory.hpp) and writeDataset() on them, on
+// Output directories filled as a whole (io/output_directory.hpp) and writeDataset() on them, on
 // real files: what may be written, the exchange that leaves nothing of an earlier set, a failed
 // fill that leaves the old set, and temporary directories of dead and of live writers.
 #include <fcntl.h>
@@ -13,7 +13,7 @@
 #include <string>
 
 #include "io/errors.hpp"
-#include "sim/output_directory.hpp"
+#include "io/output_directory.hpp"
 #include "sim/synth_cell.hpp"
 #include "support/temp_dir.hpp"
 
@@ -22,6 +22,8 @@ namespace {
 
 namespace fs = std::filesystem;
 using testing::TempDir;
+using io::checkOutputDirectory;
+using io::replaceDirectory;
 
 std::string readText(const fs::path& path) {
   std::ifstream in(path);

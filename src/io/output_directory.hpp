@@ -7,7 +7,7 @@
 #include <functional>
 #include <string_view>
 
-namespace pickcell::sim {
+namespace pickcell::io {
 
 /// Throws pickcell::InputError naming `out` unless it may take a new set of files: it does not
 /// exist (missing parents are fine, but the nearest existing one must be a directory), or it is
@@ -24,4 +24,4 @@ void checkOutputDirectory(const std::filesystem::path& out, bool force,
 void replaceDirectory(const std::filesystem::path& out,
                       const std::function<void(const std::filesystem::path&)>& fill);
 
-}  // namespace pickcell::sim
+}  // namespace pickcell::io

@@ -1,4 +1,4 @@
-#include "sim/output_directory.hpp"
+#include "io/output_directory.hpp"
 
 #include <fcntl.h>
 #include <stdlib.h>
@@ -15,7 +15,7 @@
 #include "io/atomic_file.hpp"
 #include "io/errors.hpp"
 
-namespace pickcell::sim {
+namespace pickcell::io {
 namespace {
 
 namespace fs = std::filesystem;
@@ -117,4 +117,4 @@ void replaceDirectory(const fs::path& out, const std::function<void(const fs::pa
   io::removeTree(temporary);
 }
 
-}  // namespace pickcell::sim
+}  // namespace pickcell::io
