@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "io/command_line.hpp"
+#include "io/count_text.hpp"
 #include "io/errors.hpp"
 #include "sim/render.hpp"
 #include "sim/synth_cell.hpp"
@@ -170,9 +171,9 @@ int writeCell(const Arguments& args) {
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const std::size_t outliers = cell.outlier_indices.size();
-    std::printf("wrote %zu calibration and %zu validation samples (%zu %s) to %s in %.1f s\n",
-                cell.calibration.size(), cell.validation.size(), outliers,
-                outliers == 1 ? "outlier" : "outliers", args.out.c_str(), seconds);
+    std::printf("wrote %zu calibration and %zu validation samples (%s) to %s in %.1f s\n",
+                cell.calibration.size(), cell.validation.size(),
+                pickcell::io::countText(outliers, "outlier").c_str(), args.out.c_str(), seconds);
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "pickcell-synth: error: %s\n", e.what());
     return 2;

@@ -12,6 +12,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "io/errors.hpp"
+#include "io/output_directory.hpp"
 #include "io/yaml_read.hpp"
 
 namespace pickcell::calibration {
@@ -540,11 +541,8 @@ std::vector<DatasetEntry> parsePosesCsv(std::string_view text, const std::string
 Dataset loadDataset(const fs::path& directory) {
   std::error_code ec;
   if (!fs::is_directory(directory, ec)) {
-    const char* what = !fs::exists(directory, ec)           ? "does not exist"
-                       : fs::is_regular_file(directory, ec) ? "is a file"
-                                                            : "is not a directory";
     throw InputError(directory.string(), 0, "",
-                     std::string(what) +
+                     io::whyNotADirectory(directory) +
                          ", expected a dataset directory with target.yaml and poses.csv");
   }
   Dataset dataset;

@@ -10,6 +10,7 @@
 #include "cli/cli.hpp"
 #include "cli/commands.hpp"
 #include "cli/detections.hpp"
+#include "io/count_text.hpp"
 #include "io/json_write.hpp"
 #include "vision/pnp.hpp"
 
@@ -119,8 +120,8 @@ int printViews(const Dataset& dataset, const std::vector<View>& views, bool json
     std::size_t name_width = 0;
     for (const View& v : views) name_width = std::max(name_width, v.entry->image_text.size());
     for (const View& v : views) console.out << viewLine(v, name_width);
-    console.out << "\n  target found in " << found << " of " << views.size()
-                << (views.size() == 1 ? " image\n" : " images\n");
+    console.out << "\n  target found in " << found << " of "
+                << io::countText(views.size(), "image") << "\n";
   }
   return found > 0 ? kExitOk : kExitNoResult;
 }

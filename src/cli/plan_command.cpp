@@ -10,6 +10,7 @@
 #include "cli/commands.hpp"
 #include "geometry/pose_convention.hpp"
 #include "io/atomic_file.hpp"
+#include "io/count_text.hpp"
 #include "io/errors.hpp"
 #include "vision/camera_model.hpp"
 #include "vision/target.hpp"
@@ -181,8 +182,8 @@ int runPlan(const ParsedArgs& parsed, const Console& console) {
   if (out) io::writeFileAtomically(fs::path(*out), csvText(plan, convention));
   console.out << listText(plan, convention) << plan.message << "\n";
   if (out) {
-    console.err << "pickcell: wrote " << plan.poses.size()
-                << (plan.poses.size() == 1 ? " pose" : " poses") << " (base_T_flange, "
+    console.err << "pickcell: wrote " << io::countText(plan.poses.size(), "pose")
+                << " (base_T_flange, "
                 << geometry::conventionName(convention) << ") to " << *out << "\n";
   }
   return kExitOk;

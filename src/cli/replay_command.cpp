@@ -9,6 +9,7 @@
 #include "calibration/calibration_file.hpp"
 #include "cell/state_store.hpp"
 #include "cli/cli.hpp"
+#include "io/count_text.hpp"
 #include "io/errors.hpp"
 #include "io/json_write.hpp"
 #include "service/daemon_config.hpp"
@@ -191,10 +192,9 @@ int runReplay(const io::ParsedArgs& parsed, const Console& console) {
                            max_deg.value_or(std::numeric_limits<double>::infinity()));
   // A gate that checked nothing must not pass.
   if (summary.replayed == 0) {
-    problems.push_back(summary.records == 1
-                           ? std::string("nothing was replayed: the only record has no kept image")
-                           : "nothing was replayed: none of the " +
-                                 std::to_string(summary.records) + " records has a kept image");
+    problems.push_back("nothing was replayed from " + dir.string() + ": " +
+                       io::countText(summary.records, "record") +
+                       " read, none with a kept image");
   }
   for (const std::string& problem : problems) console.err << "pickcell replay: " << problem << "\n";
   return problems.empty() ? kExitOk : kExitNoResult;

@@ -71,6 +71,12 @@ fs::path nearestExisting(const fs::path& path) {
 
 }  // namespace
 
+std::string whyNotADirectory(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return "does not exist";
+  return fs::is_regular_file(path, ec) ? "is a file" : "is not a directory";
+}
+
 void checkOutputDirectory(const fs::path& out, bool force, std::string_view force_does) {
   std::error_code ec;
   const fs::path target = cleanPath(out);

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <string>
 #include <string_view>
 
 namespace pickcell::io {
@@ -13,6 +14,10 @@ namespace pickcell::io {
 /// exist (missing parents are fine, but the nearest existing one must be a directory), or it is
 /// an empty directory, or a directory and `force` is set. The message for a non-empty directory
 /// ends "use --force to <force_does>".
+/// Why `path` is not a directory, for a message: "does not exist", "is a file" or "is not a
+/// directory" (a device, a socket, a broken link).
+std::string whyNotADirectory(const std::filesystem::path& path);
+
 void checkOutputDirectory(const std::filesystem::path& out, bool force,
                           std::string_view force_does);
 

@@ -7,6 +7,7 @@
 #include <system_error>
 
 #include "io/errors.hpp"
+#include "io/output_directory.hpp"
 #include "service/cycle_record_ring.hpp"
 
 namespace pickcell::service {
@@ -18,11 +19,8 @@ fs::path recordsDirectory(const std::string& given) {
   const fs::path dir(given);
   if (fs::is_directory(dir / "records", ec)) return dir / "records";
   if (fs::is_directory(dir, ec)) return dir;
-  const char* what = !fs::exists(dir, ec)           ? "does not exist"
-                     : fs::is_regular_file(dir, ec) ? "is a file"
-                                                    : "is not a directory";
   throw InputError(given, 0, "",
-                   std::string(what) +
+                   io::whyNotADirectory(dir) +
                        ", expected a directory: pickcelld's state directory holding records/, or "
                        "a records directory");
 }

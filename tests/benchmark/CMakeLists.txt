@@ -17,6 +17,7 @@ target_link_libraries(pickcell-bench-cell PRIVATE pickcell_service pickcell_sim 
 target_compile_definitions(pickcell-bench-cell PRIVATE PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   PICKCELLD_BINARY="$<TARGET_FILE:pickcelld>")
 add_dependencies(pickcell-bench-cell pickcelld)
+target_include_directories(pickcell-bench-cell PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # support/free_port.hpp
 
 # pickcell-bench-commissioning: capture and solve times, and Modbus reads during a solve.
 add_executable(pickcell-bench-commissioning commissioning_benchmark_main.cpp)
@@ -24,6 +25,7 @@ target_link_libraries(pickcell-bench-commissioning PRIVATE pickcell_service pick
 target_compile_definitions(pickcell-bench-commissioning PRIVATE PICKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   PICKCELLD_BINARY="$<TARGET_FILE:pickcelld>")
 add_dependencies(pickcell-bench-commissioning pickcelld)
+target_include_directories(pickcell-bench-commissioning PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 
 # pickcell-bench-uncertainty: is the reported sigma honest? Coverage of the actual error by 3 sigma
 # over many seeds of scene families the solver was not tuned on.

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cell/register_map.hpp"
+#include "support/free_port.hpp"
 
 namespace pickcell::bench {
 
@@ -27,17 +28,7 @@ using cell::reg::kRequestId;
 using cell::reg::kResultBase;
 using cell::reg::kResultEnd;
 
-int freePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
-  socklen_t len = sizeof(addr);
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  ::close(fd);
-  return ntohs(addr.sin_port);
-}
+int freePort() { return testing::freePort(); }
 
 long vmRssKb(pid_t pid) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");

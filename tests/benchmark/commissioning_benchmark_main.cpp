@@ -41,6 +41,7 @@
 #include "cell/state_store.hpp"
 #include "cell/word_codec.hpp"
 #include "service/daemon_config.hpp"
+#include "support/free_port.hpp"
 #include "sim/sim_scene.hpp"
 #include "vision/image_io.hpp"
 
@@ -71,17 +72,7 @@ std::string verdictText(calibration::Verdict verdict) {
   return std::string(calibration::verdictName(verdict));
 }
 
-int freePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
-  socklen_t len = sizeof(addr);
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  ::close(fd);
-  return ntohs(addr.sin_port);
-}
+using pickcell::testing::freePort;
 
 struct Options {
   int pose_samples = 60;    // section 1: the configured plan's poses (its count)

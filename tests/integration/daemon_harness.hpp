@@ -29,6 +29,7 @@
 #include "cell/register_map.hpp"
 #include "cell/word_codec.hpp"
 #include "geometry/pose_convention.hpp"
+#include "support/free_port.hpp"
 
 namespace pickcell::integration {
 
@@ -67,19 +68,7 @@ class ScratchDir {
   fs::path path_;
 };
 
-/// A TCP port nobody listens on right now (bound to 0, read back, closed).
-inline int freePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = 0;
-  ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
-  socklen_t len = sizeof(addr);
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  ::close(fd);
-  return ntohs(addr.sin_port);
-}
+using testing::freePort;
 
 /// The shipped simulated cell (config/pickcelld.yaml and its files) copied into `dir`, listening
 /// on `port`, with its state directory `dir/state`. Returns the configuration's path.

@@ -243,7 +243,8 @@ TEST_F(Records, ReplayRunsEveryRecordedImageOnceThroughTheConfigurationNow) {
   // A gate that replays nothing (only the failure, which kept no image) does not pass.
   const auto [none_code, none_text] = replay({"--failures", "--max-position-mm", "1"});
   EXPECT_EQ(none_code, 1) << none_text;
-  EXPECT_NE(none_text.find("nothing was replayed: the only record has no kept image"),
+  EXPECT_NE(none_text.find("nothing was replayed from " + (dir / "state" / "records").string() +
+                          ": 1 record read, none with a kept image"),
             std::string::npos)
       << none_text;
 
